@@ -1,0 +1,1 @@
+"""Operator interface, message conversions, bag record/replay/analysis (quad-bag) for the quadrotor graph."""

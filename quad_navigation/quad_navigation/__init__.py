@@ -1,0 +1,1 @@
+"""Navigation layer and hybrid executive: fly-by-wire, position sequencing, Ho-Cook planner, LQT, looping."""
