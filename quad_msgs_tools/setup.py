@@ -22,6 +22,11 @@ setup(
         'console_scripts': [
             'quad-bag=quad_msgs_tools.bag.cli:main',
             'recorder=quad_msgs_tools.bag.recorder_node:main',
+            'replayer=quad_msgs_tools.bag.replayer_node:main',
+            'joystick=quad_msgs_tools.operator.joystick_node:main',
+            'waypoints=quad_msgs_tools.operator.waypoints_node:main',
+            'goal=quad_msgs_tools.operator.goal_node:main',
+            'scenario=quad_msgs_tools.operator.scenario_node:main',
         ],
     },
 )

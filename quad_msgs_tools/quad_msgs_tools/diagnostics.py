@@ -1,0 +1,57 @@
+"""A small /diagnostics helper: every node reports health the same way.
+
+``DiagnosticsReporter.report(level, message, **values)`` publishes one DiagnosticStatus at once
+(refusals, timeouts); ``set_status`` keeps a periodic status that ``publish_periodic`` sends
+(e.g. loop latency percentiles, counters).
+"""
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from quad_msgs_tools import qos
+from quad_msgs_tools.topics import DIAGNOSTICS
+
+OK = DiagnosticStatus.OK
+WARN = DiagnosticStatus.WARN
+ERROR = DiagnosticStatus.ERROR
+STALE = DiagnosticStatus.STALE
+
+
+class DiagnosticsReporter:
+    """Publishes DiagnosticArray messages on /diagnostics for one node."""
+
+    def __init__(self, node, hardware_id: str = 'quad') -> None:
+        self._node = node
+        self._name = node.get_fully_qualified_name()
+        self._hw = hardware_id
+        self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, qos.DIAGNOSTICS)
+        self._periodic: dict[str, DiagnosticStatus] = {}
+
+    def _status(self, level, message: str, name: str | None, values: dict) -> DiagnosticStatus:
+        return DiagnosticStatus(
+            level=bytes([int(level) if not isinstance(level, bytes) else level[0]]),
+            name=f'{self._name}' + (f': {name}' if name else ''),
+            message=str(message), hardware_id=self._hw,
+            values=[KeyValue(key=str(k), value=_fmt(v)) for k, v in values.items()])
+
+    def report(self, level, message: str, name: str | None = None, **values) -> None:
+        """Publish one status now (an event: a refusal, a timeout, a transition)."""
+        arr = DiagnosticArray(status=[self._status(level, message, name, values)])
+        arr.header.stamp = self._node.get_clock().now().to_msg()
+        self._pub.publish(arr)
+
+    def set_status(self, key: str, level, message: str, **values) -> None:
+        """Keep a status to be sent by publish_periodic (health summaries)."""
+        self._periodic[key] = self._status(level, message, key, values)
+
+    def publish_periodic(self) -> None:
+        """Send every kept status in one array."""
+        if not self._periodic:
+            return
+        arr = DiagnosticArray(status=list(self._periodic.values()))
+        arr.header.stamp = self._node.get_clock().now().to_msg()
+        self._pub.publish(arr)
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f'{v:.6g}'
+    return str(v)

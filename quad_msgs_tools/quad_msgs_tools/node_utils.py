@@ -1,0 +1,146 @@
+"""Shared node plumbing: typed parameters with descriptors, the Jazzy main() idiom, discovery waits.
+
+Nodes stay thin: they declare their parameters through ``declare_parameters`` (a typed default,
+a description, a range, read-only where it must be), copy them once into a core config, and run
+through ``run_node`` so SIGINT and SIGTERM both end the process with exit code 0.
+"""
+from dataclasses import dataclass
+import math
+import os
+import sys
+import time
+from typing import Any, Callable, Sequence
+
+import rclpy
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+
+class ConfigError(ValueError):
+    """A parameter value was refused at start; the message names the parameter."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """A node parameter: name, typed default, description and optional range/choices."""
+
+    name: str
+    default: Any
+    description: str
+    min: float | None = None
+    max: float | None = None
+    read_only: bool = False
+    choices: Sequence[str] | None = None
+
+
+def declare_parameters(node: Node, specs: Sequence[Param]) -> dict[str, Any]:
+    """Declare every parameter with a descriptor and return their values, validated.
+
+    Ranges are put in the descriptor (so rclpy refuses a bad runtime set) and checked again on
+    the start-up values (a params-file override). A later set that violates a range, a choice or
+    finiteness is refused with a reason.
+
+    Raises:
+        ConfigError: a value is of the wrong type, out of range, not finite or not a choice.
+    """
+    values: dict[str, Any] = {}
+    by_name = {p.name: p for p in specs}
+    for p in specs:
+        desc = ParameterDescriptor(description=p.description, read_only=p.read_only)
+        if isinstance(p.default, bool):
+            pass
+        elif isinstance(p.default, float) and (p.min is not None or p.max is not None):
+            desc.floating_point_range = [FloatingPointRange(
+                from_value=float(p.min if p.min is not None else -1e308),
+                to_value=float(p.max if p.max is not None else 1e308), step=0.0)]
+        elif isinstance(p.default, int) and (p.min is not None or p.max is not None):
+            desc.integer_range = [IntegerRange(
+                from_value=int(p.min if p.min is not None else -(2 ** 62)),
+                to_value=int(p.max if p.max is not None else 2 ** 62), step=0)]
+        try:
+            value = node.declare_parameter(p.name, p.default, desc).value
+        except Exception as exc:  # rclpy raises several types: name the parameter in every case
+            raise ConfigError(f"parameter '{p.name}': {type(exc).__name__}: {exc}") from None
+        reason = _check(p, value)
+        if reason:
+            raise ConfigError(f"parameter '{p.name}': {reason}")
+        values[p.name] = value
+
+    def on_set(params) -> SetParametersResult:
+        for prm in params:
+            spec = by_name.get(prm.name)
+            if spec is None:
+                continue
+            reason = _check(spec, prm.value)
+            if reason:
+                return SetParametersResult(successful=False,
+                                           reason=f"parameter '{prm.name}': {reason}")
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    return values
+
+
+def _check(p: Param, value: Any) -> str:
+    vals = value if isinstance(value, (list, tuple)) else [value]
+    for v in vals:
+        if isinstance(v, float) and not math.isfinite(v):
+            return f'{v} is not a finite number'
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            if p.min is not None and v < p.min:
+                return f'{v} is below the minimum {p.min}'
+            if p.max is not None and v > p.max:
+                return f'{v} is above the maximum {p.max}'
+    if p.choices is not None and value not in p.choices:
+        return f"'{value}' is not one of {list(p.choices)}"
+    return ''
+
+
+def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
+             spin: Callable[[Node, Any], None] | None = None) -> int:
+    """Jazzy main idiom: init, spin, exit 0 on SIGINT/SIGTERM, exit 2 on a refused parameter.
+
+    ``spin(node, executor)`` replaces ``executor.spin()`` for nodes that run their own loop
+    (the plant paces its integration and serves callbacks in between).
+    Set ``QUAD_EXECUTOR=events`` to spin with rclpy's experimental EventsExecutor.
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        if os.environ.get('QUAD_EXECUTOR') == 'events':
+            from rclpy.experimental import EventsExecutor
+            executor = EventsExecutor()
+        else:
+            executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        if spin is None:
+            executor.spin()
+        else:
+            spin(node, executor)
+    except ConfigError as exc:
+        print(f'ERROR: {exc}', file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001 - shutting down anyway
+                pass
+        rclpy.try_shutdown()
+    return code
+
+
+def wait_for_subscribers(publisher, timeout_sec: float, count: int = 1) -> bool:
+    """Wait (bounded) until ``publisher`` has at least ``count`` matched subscriptions."""
+    deadline = time.monotonic() + timeout_sec
+    while time.monotonic() < deadline:
+        if publisher.get_subscription_count() >= count:
+            return True
+        time.sleep(0.02)
+    return publisher.get_subscription_count() >= count

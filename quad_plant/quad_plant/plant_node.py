@@ -1,0 +1,333 @@
+"""plant_sim: the nonlinear quadrotor plant as a ROS 2 node; it owns simulation time.
+
+Publishes
+    /clock               rosgraph_msgs/Clock        every ``clock_period_s`` of sim time
+    imu                  sensor_msgs/Imu            ``imu_rate_hz`` (500): attitude, body rates,
+                                                    specific force (body FLU)
+    odom                 nav_msgs/Odometry          ``odom_rate_hz`` (100): pose in ``world``,
+                                                    twist in ``base_link``
+    rotor_state          sensor_msgs/JointState     ``odom_rate_hz``: velocity = Omega [rad/s],
+                                                    effort = motor current [A]
+    /diagnostics         diagnostic_msgs/DiagnosticArray: refused/clamped commands, command
+                         timeout (motors off), loop latency p50/p99, achieved real-time factor,
+                         electrical energy per rotor
+Subscribes
+    motor_cmd            sensor_msgs/JointState     effort = voltage [V] for rotor_1..rotor_4
+Parameters (ros2_ws/config/plant.yaml; all read-only after start)
+    vehicle.preset (os4|hummingbird) and vehicle.<field> overrides of VehicleParams
+    initial.position_m [x, y, z], initial.yaw_rad, initial.rotors_at_hover
+    rotor_scale [k1..k4]         static-characteristic scale per rotor (imbalance, paper 5.3)
+    effects.<name>               ground_effect, descent_effects, body_drag, hub_forces,
+                                 rolling_moments, gyroscopic
+    real_time_factor             1 = real time; larger runs faster (paced, never faster)
+    integration_dt_s             fixed RK4 step (default 0.001)
+    imu_rate_hz, odom_rate_hz, clock_period_s
+    command_timeout_s            no motor_cmd for this long (sim time) -> motors off
+    lockstep, lockstep_timeout_s after each imu frame, wait (bounded, wall time) for the motor
+                                 command computed from it before integrating on
+    diagnostics_period_s         sim-time period of the health summary
+
+Invalid commands (NaN/Inf, wrong entry count, unknown names) are refused and reported; voltages
+outside [0, U_max] are clamped and counted. The node never dies on bad input. SIGINT and SIGTERM
+end it with exit code 0.
+"""
+from collections import deque
+import dataclasses
+import math
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+
+from quad_msgs_tools import qos, topics
+from quad_msgs_tools.convert import ns_to_stamp, parse_motor_cmd, quat_to_msg, stamp_to_ns
+from quad_msgs_tools.diagnostics import DiagnosticsReporter
+from quad_msgs_tools.node_utils import ConfigError, Param, declare_parameters, run_node
+from quad_plant.core import state as st
+from quad_plant.core.params import Effects, VehicleParams, hummingbird_params, os4_params
+from quad_plant.core.plant import Plant
+
+PRESETS = {'os4': os4_params, 'hummingbird': hummingbird_params}
+
+
+def _params_spec() -> list[Param]:
+    base = os4_params()
+    spec = [Param('vehicle.preset', 'os4', 'Vehicle parameter set (MODEL_SPEC 5)',
+                  read_only=True, choices=tuple(PRESETS))]
+    for f in dataclasses.fields(VehicleParams):
+        if f.name == 'configuration':
+            spec.append(Param('vehicle.configuration', '', "'x' or '+' ('' = preset)",
+                              read_only=True, choices=('', 'x', '+')))
+            continue
+        value = getattr(base, f.name)
+        if isinstance(value, int):
+            spec.append(Param(f'vehicle.{f.name}', 0, f'{f.name} override (0 = preset)',
+                              min=0, max=16, read_only=True))
+        else:
+            # -1.0 means "take the preset value"; a given value is validated by VehicleParams.
+            spec.append(Param(f'vehicle.{f.name}', -1.0,
+                              f'{f.name} override in SI units (-1 = preset value)',
+                              min=-1.0, max=1e6, read_only=True))
+    spec += [
+        Param('initial.position_m', [0.0, 0.0, 0.0], 'Initial CoG position, world ENU [m]',
+              read_only=True),
+        Param('initial.yaw_rad', 0.0, 'Initial yaw [rad]', min=-math.pi, max=math.pi,
+              read_only=True),
+        Param('initial.rotors_at_hover', False,
+              'Start with rotors at hover speed (an airborne start)', read_only=True),
+        Param('rotor_scale', [1.0, 1.0, 1.0, 1.0],
+              'Static-characteristic thrust scale k_i per rotor (imbalance)', read_only=True),
+        Param('real_time_factor', 1.0, 'Sim seconds per wall second', min=0.05, max=200.0,
+              read_only=True),
+        Param('integration_dt_s', 0.001, 'Fixed RK4 step [s]', min=1e-4, max=0.002,
+              read_only=True),
+        Param('imu_rate_hz', 500.0, 'imu publish rate, sim time [Hz]', min=10.0, max=1000.0,
+              read_only=True),
+        Param('odom_rate_hz', 100.0, 'odom and rotor_state rate, sim time [Hz]', min=1.0,
+              max=1000.0, read_only=True),
+        Param('clock_period_s', 0.002, '/clock publish period, sim time [s]', min=0.001,
+              max=0.02, read_only=True),
+        Param('command_timeout_s', 0.2, 'No motor_cmd for this long (sim) -> motors off [s]',
+              min=0.005, max=10.0),
+        Param('lockstep', False, 'Wait for the command computed from each imu frame',
+              read_only=True),
+        Param('lockstep_timeout_s', 0.02, 'Bounded lockstep wait, wall time [s]', min=0.0,
+              max=1.0),
+        Param('diagnostics_period_s', 1.0, 'Health summary period, sim time [s]', min=0.05,
+              max=60.0),
+    ]
+    for f in dataclasses.fields(Effects):
+        spec.append(Param(f'effects.{f.name}', True, f'Plant effect on/off: {f.name}',
+                          read_only=True))
+    return spec
+
+
+class PlantSim(Node):
+    """Thin wrapper: parameters -> Plant, a paced integration loop, msgs in and out."""
+
+    def __init__(self) -> None:
+        super().__init__('plant_sim')
+        v = declare_parameters(self, _params_spec())
+        self.cfg = v
+        self.params = self._vehicle(v)
+        try:
+            effects = Effects(**{f.name: bool(v[f'effects.{f.name}'])
+                                 for f in dataclasses.fields(Effects)})
+            scale = [float(x) for x in v['rotor_scale']]
+            if len(scale) != 4 or not all(0.2 <= k <= 2.0 for k in scale):
+                raise ValueError('needs 4 values in [0.2, 2.0]')
+        except ValueError as exc:
+            raise ConfigError(f"parameter 'rotor_scale': {exc}") from None
+        pos = [float(x) for x in v['initial.position_m']]
+        if len(pos) != 3 or not all(math.isfinite(x) for x in pos) or pos[2] < 0.0:
+            raise ConfigError("parameter 'initial.position_m': needs [x, y, z] with z >= 0")
+        self.plant = Plant(self.params, effects=effects, rotor_scale=tuple(scale))
+        self.x = self.plant.initial_state(position_m=pos, yaw_rad=float(v['initial.yaw_rad']),
+                                          rotors_at_hover=bool(v['initial.rotors_at_hover']))
+        self.dt_s = float(v['integration_dt_s'])
+        self.rtf = float(v['real_time_factor'])
+        self.steps_per_imu = max(1, round(1.0 / (v['imu_rate_hz'] * self.dt_s)))
+        self.steps_per_odom = max(1, round(1.0 / (v['odom_rate_hz'] * self.dt_s)))
+        self.steps_per_clock = max(1, round(v['clock_period_s'] / self.dt_s))
+        self.steps_per_diag = max(1, round(v['diagnostics_period_s'] / self.dt_s))
+        self.step_count = 0
+        self.t_ns = 0
+        self.voltages = np.zeros(4)
+        self.last_cmd_step: int | None = None
+        self.timed_out = True
+        self.counts = {'refused': 0, 'clamped': 0, 'timeouts': 0, 'commands': 0}
+        self.latency_ms: deque = deque(maxlen=5000)
+        self.imu_wall: dict[int, float] = {}
+        self.awaiting_stamp: int | None = None
+
+        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
+        self.pub_imu = self.create_publisher(Imu, topics.IMU, qos.SENSOR)
+        self.pub_odom = self.create_publisher(Odometry, topics.ODOM, qos.SENSOR)
+        self.pub_rotor = self.create_publisher(JointState, topics.ROTOR_STATE, qos.SENSOR)
+        self.create_subscription(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.COMMAND)
+        self.diag = DiagnosticsReporter(self)
+        self.get_logger().info(
+            f'plant_sim: {v["vehicle.preset"]} set, hover at {self._hover_v():.3f} V, '
+            f'rtf {self.rtf:g}, dt {self.dt_s * 1e3:g} ms, start {pos}')
+
+    # --- configuration -------------------------------------------------------------------
+    def _vehicle(self, v) -> VehicleParams:
+        base = PRESETS[v['vehicle.preset']]()
+        over = {}
+        for f in dataclasses.fields(VehicleParams):
+            val = v[f'vehicle.{f.name}']
+            if f.name == 'configuration':
+                if val:
+                    over[f.name] = val
+            elif isinstance(val, int) and not isinstance(val, bool) and f.type in (int, 'int'):
+                if val > 0:
+                    over[f.name] = int(val)
+            elif float(val) != -1.0:
+                over[f.name] = float(val)
+        try:
+            return dataclasses.replace(base, **over)
+        except ValueError as exc:
+            field, _, why = str(exc).partition(':')
+            raise ConfigError(f"parameter 'vehicle.{field}':{why}") from None
+
+    def _hover_v(self) -> float:
+        from quad_plant.core.trim import hover_trim
+        return hover_trim(self.params).voltage_v
+
+    # --- inputs --------------------------------------------------------------------------
+    def _on_motor_cmd(self, msg: JointState) -> None:
+        try:
+            u = parse_motor_cmd(msg)
+        except ValueError as exc:
+            self.counts['refused'] += 1
+            self.diag.report(DiagnosticStatus.ERROR, f'motor_cmd refused: {exc}',
+                             name='motor_cmd', refused=self.counts['refused'])
+            return
+        u_max = self.params.u_max_v
+        if np.any(u < 0.0) or np.any(u > u_max):
+            self.counts['clamped'] += 1
+            u = np.clip(u, 0.0, u_max)
+        self.voltages = u
+        self.counts['commands'] += 1
+        self.last_cmd_step = self.step_count
+        if self.timed_out and self.counts['commands'] > 0:
+            if self.counts['timeouts'] > 0:
+                self.diag.report(DiagnosticStatus.OK, 'motor_cmd resumed', name='motor_cmd')
+            self.timed_out = False
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        sent = self.imu_wall.pop(stamp_ns, None)
+        if sent is not None:
+            self.latency_ms.append((time.monotonic() - sent) * 1e3)
+        if self.awaiting_stamp is not None and stamp_ns >= self.awaiting_stamp:
+            self.awaiting_stamp = None
+
+    # --- the paced loop ------------------------------------------------------------------
+    def run(self, executor) -> None:
+        """Integrate forever, paced to ``real_time_factor``, serving callbacks in between."""
+        wall0 = time.monotonic()
+        lockstep = bool(self.cfg['lockstep'])
+        self._publish_clock()
+        while True:
+            for _ in range(self.steps_per_imu):
+                self._check_timeout()
+                self.x = self.plant.step(self.x, self.voltages, self.dt_s)
+                self.step_count += 1
+                self.t_ns = round(self.step_count * self.dt_s * 1e9)
+                if self.step_count % self.steps_per_clock == 0:
+                    self._publish_clock()
+                if self.step_count % self.steps_per_odom == 0:
+                    self._publish_odom()
+                if self.step_count % self.steps_per_diag == 0:
+                    self._publish_health(wall0)
+            self._publish_imu()
+            if lockstep and not self.timed_out:
+                self.awaiting_stamp = self.t_ns
+            # serve callbacks until this frame's wall deadline (and the lockstep reply)
+            deadline = wall0 + self.step_count * self.dt_s / self.rtf
+            behind = time.monotonic() - deadline
+            if behind > 0.05:
+                # Fell behind (load, a slow start): drop the backlog instead of sprinting.
+                wall0 += behind
+                deadline += behind
+            lock_deadline = time.monotonic() + float(self.cfg['lockstep_timeout_s'])
+            while True:
+                now = time.monotonic()
+                waiting = self.awaiting_stamp is not None and now < lock_deadline
+                if now >= deadline and not waiting:
+                    break
+                timeout = max(0.0, (lock_deadline if waiting else deadline) - now)
+                executor.spin_once(timeout_sec=min(timeout, 0.05))
+            self.awaiting_stamp = None
+
+    def _check_timeout(self) -> None:
+        limit = float(self.get_parameter('command_timeout_s').value)
+        if self.timed_out:
+            self.voltages = np.zeros(4)
+            return
+        if self.last_cmd_step is None or \
+                (self.step_count - self.last_cmd_step) * self.dt_s > limit:
+            self.timed_out = True
+            self.voltages = np.zeros(4)
+            self.counts['timeouts'] += 1
+            self.diag.report(DiagnosticStatus.WARN,
+                             f'no motor_cmd for {limit:g} s: motors off (ESC signal loss)',
+                             name='motor_cmd', timeouts=self.counts['timeouts'])
+            self.get_logger().warning('motor_cmd timeout: motors off')
+
+    # --- outputs -------------------------------------------------------------------------
+    def _publish_clock(self) -> None:
+        self.pub_clock.publish(Clock(clock=ns_to_stamp(self.t_ns)))
+
+    def _publish_imu(self) -> None:
+        out = self.plant.outputs(self.x, self.voltages)
+        msg = Imu()
+        msg.header.stamp = ns_to_stamp(self.t_ns)
+        msg.header.frame_id = topics.BODY_FRAME
+        msg.orientation = quat_to_msg(self.x[st.QUAT])
+        w = self.x[st.OMEGA_B]
+        msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (
+            float(w[0]), float(w[1]), float(w[2]))
+        f = out.specific_force_b_m_s2
+        msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = (
+            float(f[0]), float(f[1]), float(f[2]))
+        self.imu_wall[self.t_ns] = time.monotonic()
+        if len(self.imu_wall) > 200:
+            for k in sorted(self.imu_wall)[:100]:
+                del self.imu_wall[k]
+        self.pub_imu.publish(msg)
+
+    def _publish_odom(self) -> None:
+        x = self.x
+        stamp = ns_to_stamp(self.t_ns)
+        msg = Odometry()
+        msg.header.stamp = stamp
+        msg.header.frame_id = topics.WORLD_FRAME
+        msg.child_frame_id = topics.BODY_FRAME
+        p = x[st.POS]
+        msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = (
+            float(p[0]), float(p[1]), float(p[2]))
+        msg.pose.pose.orientation = quat_to_msg(x[st.QUAT])
+        v_b = st.rotation_matrix(x[st.QUAT]).T @ x[st.VEL]
+        msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.linear.z = (
+            float(v_b[0]), float(v_b[1]), float(v_b[2]))
+        w = x[st.OMEGA_B]
+        msg.twist.twist.angular.x, msg.twist.twist.angular.y, msg.twist.twist.angular.z = (
+            float(w[0]), float(w[1]), float(w[2]))
+        self.pub_odom.publish(msg)
+        out = self.plant.outputs(x, self.voltages)
+        rs = JointState(name=list(topics.ROTOR_NAMES),
+                        velocity=[float(o) for o in x[st.ROTOR_SPEED]],
+                        effort=[float(i) for i in out.current_a])
+        rs.header.stamp = stamp
+        self.pub_rotor.publish(rs)
+
+    def _publish_health(self, wall0: float) -> None:
+        wall = time.monotonic() - wall0
+        sim = self.step_count * self.dt_s
+        lat = np.array(self.latency_ms) if self.latency_ms else np.array([np.nan])
+        level = DiagnosticStatus.WARN if self.timed_out else DiagnosticStatus.OK
+        energy = self.x[st.ENERGY]
+        self.diag.set_status(
+            'plant', level, 'motors off (no command)' if self.timed_out else 'running',
+            sim_time_s=sim, achieved_rtf=sim / wall if wall > 0 else 0.0,
+            latency_p50_ms=float(np.nanpercentile(lat, 50)),
+            latency_p99_ms=float(np.nanpercentile(lat, 99)),
+            latency_max_ms=float(np.nanmax(lat)), latency_samples=len(self.latency_ms),
+            commands=self.counts['commands'], refused=self.counts['refused'],
+            clamped=self.counts['clamped'], timeouts=self.counts['timeouts'],
+            energy_j_total=float(np.sum(energy)),
+            **{f'energy_j_rotor_{i + 1}': float(e) for i, e in enumerate(energy)},
+            z_m=float(self.x[2]))
+        self.diag.publish_periodic()
+
+
+def main(args=None) -> int:
+    return run_node(PlantSim, args, spin=lambda node, executor: node.run(executor))
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,30 @@
+# plant_sim parameters (quad_plant/quad_plant/plant_node.py has the full card).
+# Vehicle: a preset from MODEL_SPEC section 5 plus optional per-field overrides in SI units
+# (-1.0 = take the preset's value). Every value is validated at start; a bad one is refused
+# with a message naming the parameter.
+/**/plant_sim:
+  ros__parameters:
+    use_sim_time: false          # the plant owns time: it publishes /clock
+    vehicle.preset: os4          # os4 | hummingbird
+    # vehicle.mass_kg: 0.53      # kg
+    # vehicle.inertia_xx_kg_m2: 6.228e-3
+    # vehicle.u_max_v: 12.0      # V, motor supply limit
+    initial.position_m: [0.0, 0.0, 0.0]   # world ENU, m (on the ground)
+    initial.yaw_rad: 0.0
+    initial.rotors_at_hover: false
+    rotor_scale: [1.0, 1.0, 1.0, 1.0]     # k_i, thrust scale per rotor (paper 5.3 imbalance)
+    effects.ground_effect: true
+    effects.descent_effects: true         # vortex ring / windmill brake inflow correction
+    effects.body_drag: true
+    effects.hub_forces: true
+    effects.rolling_moments: true
+    effects.gyroscopic: true
+    real_time_factor: 1.0        # 1 = real time; e.g. 5.0 runs five times faster
+    integration_dt_s: 0.001      # RK4 at 1 kHz
+    imu_rate_hz: 500.0
+    odom_rate_hz: 100.0
+    clock_period_s: 0.002
+    command_timeout_s: 0.2       # sim seconds without motor_cmd -> motors off
+    lockstep: false
+    lockstep_timeout_s: 0.02
+    diagnostics_period_s: 1.0

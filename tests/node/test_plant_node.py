@@ -1,0 +1,160 @@
+"""plant_sim as a real process over DDS: rates, sim time, bad input, timeout, clean exit."""
+import math
+import signal
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+
+from quad_msgs_tools import qos
+from quad_msgs_tools.convert import motor_cmd_msg, stamp_to_ns
+from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, RosProbe, node_argv
+from quad_plant.core.params import os4_params
+from quad_plant.core.trim import hover_trim
+
+U_HOVER = hover_trim(os4_params()).voltage_v
+
+
+def _plant(node_logs, ros_env, **params) -> NodeProcess:
+    base = {'initial.position_m': [0.0, 0.0, 2.0], 'initial.rotors_at_hover': True}
+    base.update(params)
+    argv = node_argv('quad_plant.plant_node', params_files=[CONFIG_DIR / 'plant.yaml'],
+                     params=base, use_sim_time=False)
+    return NodeProcess(argv, node_logs / 'plant_sim.log', env=ros_env).start()
+
+
+@pytest.fixture
+def probe():
+    with RosProbe('plant_probe') as p:
+        yield p
+
+
+def _trim_responder(probe, voltages=None):
+    """Answer every imu frame with a motor command stamped with the frame's stamp."""
+    pub = probe.node.create_publisher(JointState, '/quad/motor_cmd', qos.COMMAND)
+    state = {'u': [U_HOVER] * 4 if voltages is None else voltages, 'on': True}
+
+    def on_imu(msg: Imu):
+        if state['on']:
+            pub.publish(motor_cmd_msg(msg.header.stamp, state['u']))
+    probe.node.create_subscription(Imu, '/quad/imu', on_imu, qos.SENSOR)
+    return pub, state
+
+
+def _diag_messages(diags) -> list[str]:
+    return [s.message for arr in diags for s in arr.status]
+
+
+def test_rates_sim_time_and_hover(probe, node_logs, ros_env):
+    plant = _plant(node_logs, ros_env, real_time_factor=2.0)
+    try:
+        odom = probe.collect(Odometry, '/quad/odom', qos.SENSOR)
+        imu = probe.collect(Imu, '/quad/imu', qos.SENSOR)
+        clocks = probe.collect(Clock, '/clock', qos.CLOCK)
+        pub, _ = _trim_responder(probe)
+        assert probe.wait_for_subscribers(pub, 20.0), plant.output()
+        assert probe.spin_until(lambda: len(odom) > 10, 30.0), plant.output()
+        # measure over a window once running
+        n0_odom, n0_imu = len(odom), len(imu)
+        t0_sim = stamp_to_ns(clocks[-1].clock) * 1e-9
+        w0 = time.monotonic()
+        probe.spin_for(3.0)
+        wall = time.monotonic() - w0
+        sim = stamp_to_ns(clocks[-1].clock) * 1e-9 - t0_sim
+        rtf = sim / wall
+        assert 1.6 < rtf < 2.2, f'real-time factor {rtf:.2f} for requested 2.0'
+        odom_rate = (len(odom) - n0_odom) / sim
+        imu_rate = (len(imu) - n0_imu) / sim
+        assert odom_rate == pytest.approx(100.0, rel=0.05)
+        assert imu_rate == pytest.approx(500.0, rel=0.05)
+        # trim voltages from the hover trim hold the altitude in open loop for a few seconds
+        z = [m.pose.pose.position.z for m in odom]
+        assert abs(z[-1] - 2.0) < 0.1, z[-1]
+        assert plant.alive()
+    finally:
+        code = plant.stop(signal.SIGINT)
+    assert code == 0, plant.output()
+
+
+def test_bad_commands_refused_and_timeout_cuts_motors(probe, node_logs, ros_env):
+    plant = _plant(node_logs, ros_env, real_time_factor=1.0, command_timeout_s=0.2)
+    try:
+        diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+        odom = probe.collect(Odometry, '/quad/odom', qos.SENSOR)
+        rotor = probe.collect(JointState, '/quad/rotor_state', qos.SENSOR)
+        pub, state = _trim_responder(probe)
+        assert probe.wait_for_subscribers(pub, 20.0), plant.output()
+        assert probe.spin_until(lambda: len(odom) > 20, 30.0), plant.output()
+        stamp = odom[-1].header.stamp
+        bad = [
+            JointState(name=['rotor_1', 'rotor_2', 'rotor_3', 'rotor_4'],
+                       effort=[U_HOVER, math.nan, U_HOVER, U_HOVER]),
+            JointState(name=['rotor_1', 'rotor_2', 'rotor_3'], effort=[U_HOVER] * 3),
+            JointState(name=['rotor_1', 'rotor_2', 'rotor_3', 'prop_9'], effort=[U_HOVER] * 4),
+            JointState(effort=[U_HOVER, U_HOVER, math.inf, U_HOVER]),
+        ]
+        for m in bad:
+            m.header.stamp = stamp
+            pub.publish(m)
+        assert probe.spin_until(
+            lambda: sum('refused' in s for s in _diag_messages(diags)) >= 4, 10.0), \
+            _diag_messages(diags)
+        msgs = ' | '.join(_diag_messages(diags))
+        assert 'NaN or Inf' in msgs and 'expected 4' in msgs and 'prop_9' in msgs
+        # the node keeps publishing, and the bad commands were not applied (still hovering)
+        n = len(odom)
+        probe.spin_for(0.5)
+        assert len(odom) > n + 20 and plant.alive()
+        assert abs(odom[-1].pose.pose.position.z - 2.0) < 0.1
+        # an out-of-range command is clamped and counted, not refused
+        m = motor_cmd_msg(odom[-1].header.stamp, [U_HOVER, U_HOVER, U_HOVER, 50.0])
+        pub.publish(m)
+        # stop commanding: the timeout cuts the motors and says so
+        state['on'] = False
+        assert probe.spin_until(
+            lambda: any('motors off' in s for s in _diag_messages(diags)), 10.0)
+        probe.spin_for(1.0)
+        speeds = np.array(rotor[-1].velocity)
+        assert np.all(speeds < 0.5 * 202.9), speeds  # spinning down under back-EMF braking
+        assert odom[-1].twist.twist.linear.z < -1.0 or odom[-1].pose.pose.position.z < 1.5
+        assert probe.spin_until(lambda: any(
+            kv.key == 'clamped' and int(kv.value) >= 1
+            for arr in diags for s in arr.status for kv in s.values), 5.0)
+    finally:
+        code = plant.stop(signal.SIGTERM)
+    assert code == 0, plant.output()
+
+
+def test_latency_reported(probe, node_logs, ros_env):
+    plant = _plant(node_logs, ros_env, real_time_factor=1.0, diagnostics_period_s=0.5)
+    try:
+        diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+        pub, _ = _trim_responder(probe)
+        assert probe.wait_for_subscribers(pub, 20.0)
+
+        def latency():
+            for arr in reversed(diags):
+                for s in arr.status:
+                    vals = {kv.key: kv.value for kv in s.values}
+                    if 'latency_p99_ms' in vals and int(vals['latency_samples']) > 100:
+                        return float(vals['latency_p50_ms']), float(vals['latency_p99_ms'])
+            return None
+        assert probe.spin_until(lambda: latency() is not None, 20.0), plant.output()
+        p50, p99 = latency()
+        assert 0.0 < p50 <= p99 < 100.0, (p50, p99)
+    finally:
+        plant.stop()
+
+
+def test_bad_parameter_refused_at_start(node_logs, ros_env):
+    plant = _plant(node_logs, ros_env, real_time_factor=-3.0)
+    try:
+        plant.proc.wait(timeout=30)
+    finally:
+        code = plant.stop()
+    assert code != 0
+    assert 'real_time_factor' in plant.output()
