@@ -1,0 +1,221 @@
+"""Mission preparation and online LQT tracking (MODEL_SPEC sections 6.10, 8, 9.3).
+
+Glue between the planner and the tracker that the navigation node and the batch experiments
+share: prepare_mission() turns planar waypoints into a sampled reference (the Ho-Cook plan
+for LQT, the constant-speed polyline for LQT*) and precomputes the LQT; MissionTracker gives
+the clamped attitude references at mission time t; PositionWaypointStepper is the E2 "POS"
+variant (next waypoint when |e| < 0.1 m and |v| < 0.2 m/s).
+
+Angles in rad except the LQT output u (deg). Pure numpy; never imports ROS.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import enum
+import math
+from typing import Optional, Tuple, Union
+
+import numpy as np
+
+from .hocook import HoCookTrajectory, PolylineReference, plan_hocook, straight_line_reference
+from .lqt import HOLD_S, TABLE3_P, TABLE3_Q, TABLE3_R, TILT_LIMIT_DEG, TS_S, LqtPlan, plan_lqt
+
+__all__ = [
+    'MissionVariant',
+    'MissionPlan',
+    'MissionCommand',
+    'prepare_mission',
+    'lqt_to_attitude',
+    'MissionTracker',
+    'PositionWaypointStepper',
+]
+
+
+class MissionVariant(enum.Enum):
+    """LQT: track the Ho-Cook plan. LQT_STAR: track the straight legs at constant speed."""
+
+    LQT = 'LQT'
+    LQT_STAR = 'LQT_STAR'
+
+
+@dataclass(frozen=True, eq=False)
+class MissionPlan:
+    """A prepared mission.
+
+    Attributes:
+        variant: MissionVariant.
+        trajectory: the HoCookTrajectory (LQT) or PolylineReference (LQT*).
+        t_s: (M,) reference sample times [s].
+        reference_xy: (M, 2) sampled reference [m] (before the hold).
+        lqt: the precomputed LqtPlan (reference + hold).
+        waypoints: (m, 2) waypoints as requested (after duplicate removal).
+    """
+
+    variant: MissionVariant
+    trajectory: Union[HoCookTrajectory, PolylineReference]
+    t_s: np.ndarray
+    reference_xy: np.ndarray
+    lqt: LqtPlan
+    waypoints: np.ndarray
+
+    @property
+    def reference_duration_s(self) -> float:
+        """Duration of the planned reference without the hold [s] (T_total of the plan)."""
+        return float(self.trajectory.duration_s)
+
+    @property
+    def duration_s(self) -> float:
+        """Horizon length, reference + hold [s]."""
+        return self.lqt.duration_s
+
+    def planned_path(self) -> np.ndarray:
+        """(K, 2) path to show the operator (`planned_path`): the reference every 0.1 s."""
+        step = max(int(round(0.1 / self.lqt.ts_s)), 1)
+        path = self.reference_xy[::step]
+        if not np.array_equal(path[-1], self.reference_xy[-1]):
+            path = np.vstack([path, self.reference_xy[-1]])
+        return path
+
+
+def prepare_mission(waypoints_xy, variant: MissionVariant = MissionVariant.LQT,
+                    v_nom: float = 1.0, v_max: float = 2.0, a_max: float = 0.5,
+                    refine_eps_m: Optional[float] = None, line_speed_m_s: float = 2.0,
+                    q=TABLE3_Q, r=TABLE3_R, p=TABLE3_P, ts_s: float = TS_S,
+                    hold_s: float = HOLD_S) -> MissionPlan:
+    """Plan and precompute a planar mission.
+
+    Args:
+        waypoints_xy: (m, 2) waypoints [m] (world x, y); the first is normally the current
+            position.
+        variant: MissionVariant.LQT (Ho-Cook plan) or LQT_STAR (polyline at line_speed_m_s).
+        v_nom, v_max, a_max, refine_eps_m: planner settings (see plan_hocook).
+        line_speed_m_s: LQT* speed along the legs [m/s].
+        q, r, p: LQT weights per axis (default Table 3).
+        ts_s: LQT sample time [s].
+        hold_s: hold after the reference [s].
+
+    Returns:
+        MissionPlan.
+    """
+    wp = np.asarray(waypoints_xy, dtype=float)
+    if wp.ndim != 2 or wp.shape[1] != 2:
+        raise ValueError(f'waypoints_xy must have shape (m, 2), got {wp.shape}')
+    traj: Union[HoCookTrajectory, PolylineReference]
+    if variant is MissionVariant.LQT:
+        traj = plan_hocook(wp, v_nom=v_nom, v_max=v_max, a_max=a_max,
+                           refine_eps_m=refine_eps_m)
+        original = traj.original_waypoints
+    else:
+        traj = straight_line_reference(wp, speed_m_s=line_speed_m_s)
+        original = traj.waypoints
+    t, pos, _, _ = traj.sample(ts_s)
+    lqt = plan_lqt(pos, q=q, r=r, p=p, ts_s=ts_s, hold_s=hold_s)
+    return MissionPlan(variant=variant, trajectory=traj, t_s=t, reference_xy=pos, lqt=lqt,
+                       waypoints=original)
+
+
+def lqt_to_attitude(u_xy_deg, yaw_rad: float,
+                    tilt_limit_deg: float = TILT_LIMIT_DEG) -> Tuple[float, float]:
+    """World-frame LQT output -> (roll_ref, pitch_ref) [rad] (section 6.6 / 6.10 rotation).
+
+    theta_ref = sat(c_psi u_x + s_psi u_y), phi_ref = -sat(-s_psi u_x + c_psi u_y).
+    """
+    ux, uy = float(u_xy_deg[0]), float(u_xy_deg[1])
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    lim = tilt_limit_deg
+    pitch = min(max(c * ux + s * uy, -lim), lim)
+    roll = -min(max(-s * ux + c * uy, -lim), lim)
+    return math.radians(roll), math.radians(pitch)
+
+
+@dataclass(frozen=True)
+class MissionCommand:
+    """Output of MissionTracker.update.
+
+    Attributes:
+        roll_ref_rad, pitch_ref_rad: attitude references [rad] (clamped to +-8 deg).
+        u_deg: (u_x, u_y) world-frame LQT output after the clamp [deg].
+        saturated: the LQT output hit the clamp this step.
+        step: LQT step index used.
+        reference_xy: (x, y) reference at this step [m].
+        done: the horizon (reference + hold) is over.
+    """
+
+    roll_ref_rad: float
+    pitch_ref_rad: float
+    u_deg: Tuple[float, float]
+    saturated: bool
+    step: int
+    reference_xy: Tuple[float, float]
+    done: bool
+
+
+class MissionTracker:
+    """Online part of the LQT: u_k = -K_k x_k + K^v_k v_{k+1}, clamp, rotate by yaw.
+
+    Args:
+        mission: MissionPlan.
+        t_start_s: mission start time [s] (step k = round((t - t_start) / T_s)).
+    """
+
+    def __init__(self, mission: MissionPlan, t_start_s: float) -> None:
+        self.mission = mission
+        self.t_start_s = float(t_start_s)
+        self.saturated_steps = 0
+        self.steps = 0
+
+    def update(self, t_s: float, position_xy, velocity_xy, yaw_rad: float) -> MissionCommand:
+        """Attitude references at time t_s from the measured world x, y state.
+
+        Args:
+            t_s: time [s].
+            position_xy: (2,) world position [m].
+            velocity_xy: (2,) world velocity [m/s].
+            yaw_rad: current yaw [rad].
+        """
+        plan = self.mission.lqt
+        k_raw = int(round((float(t_s) - self.t_start_s) / plan.ts_s))
+        k = min(max(k_raw, 0), plan.horizon - 1)
+        x = np.array([[position_xy[0], velocity_xy[0]], [position_xy[1], velocity_xy[1]]],
+                     dtype=float)
+        c = plan.control(k, x)
+        roll, pitch = lqt_to_attitude(c.u_deg, yaw_rad, plan.tilt_limit_deg)
+        self.steps += 1
+        self.saturated_steps += int(c.saturated)
+        ref = plan.reference[k]
+        return MissionCommand(roll_ref_rad=roll, pitch_ref_rad=pitch,
+                              u_deg=(float(c.u_deg[0]), float(c.u_deg[1])),
+                              saturated=c.saturated, step=k,
+                              reference_xy=(float(ref[0]), float(ref[1])),
+                              done=k_raw >= plan.horizon)
+
+
+class PositionWaypointStepper:
+    """E2 "POS" variant: command waypoints one by one to the position sequencer; the next is
+    released when |e| < reach_m and |v| < speed_m_s (MODEL_SPEC 9.3: 0.1 m, 0.2 m/s)."""
+
+    def __init__(self, waypoints, reach_m: float = 0.1, speed_m_s: float = 0.2) -> None:
+        self.waypoints = np.asarray(waypoints, dtype=float)
+        self.reach_m = float(reach_m)
+        self.speed_m_s = float(speed_m_s)
+        self.index = 0
+
+    @property
+    def done(self) -> bool:
+        """The last waypoint has been reached."""
+        return self.index >= self.waypoints.shape[0]
+
+    def update(self, position, velocity) -> Optional[np.ndarray]:
+        """Current target waypoint (None when done); advances when it is reached."""
+        if self.done:
+            return None
+        pos = np.asarray(position, dtype=float)
+        vel = np.asarray(velocity, dtype=float)
+        dim = self.waypoints.shape[1]
+        e = float(np.linalg.norm(self.waypoints[self.index] - pos[:dim]))
+        if e < self.reach_m and float(np.linalg.norm(vel[:dim])) < self.speed_m_s:
+            self.index += 1
+            if self.done:
+                return None
+        return self.waypoints[self.index]
