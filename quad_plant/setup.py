@@ -21,6 +21,7 @@ setup(
     entry_points={
         'console_scripts': [
             'plant_sim=quad_plant.plant_node:main',
+            'open_loop_demo=quad_plant.open_loop_demo_node:main',
         ],
     },
 )

@@ -126,6 +126,11 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # A signal that arrives while the node is still starting shuts the context down under
+        # it; what then fails is a consequence of the requested stop, not an error.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             try:

@@ -93,6 +93,12 @@ def _params_spec() -> list[Param]:
               max=0.02, read_only=True),
         Param('command_timeout_s', 0.2, 'No motor_cmd for this long (sim) -> motors off [s]',
               min=0.005, max=10.0),
+        Param('wait_for_first_command', False,
+              'Hold sim time at 0 until the first motor_cmd (an airborne start needs the '
+              'controllers up first)', read_only=True),
+        Param('wait_for_first_command_timeout_s', 60.0,
+              'Wall-clock limit of that wait; then time starts anyway [s]', min=0.0, max=3600.0,
+              read_only=True),
         Param('lockstep', False, 'Wait for the command computed from each imu frame',
               read_only=True),
         Param('lockstep_timeout_s', 0.02, 'Bounded lockstep wait, wall time [s]', min=0.0,
@@ -109,8 +115,8 @@ def _params_spec() -> list[Param]:
 class PlantSim(Node):
     """Thin wrapper: parameters -> Plant, a paced integration loop, msgs in and out."""
 
-    def __init__(self) -> None:
-        super().__init__('plant_sim')
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__('plant_sim', **node_kwargs)
         v = declare_parameters(self, _params_spec())
         self.cfg = v
         self.params = self._vehicle(v)
@@ -208,9 +214,11 @@ class PlantSim(Node):
     # --- the paced loop ------------------------------------------------------------------
     def run(self, executor) -> None:
         """Integrate forever, paced to ``real_time_factor``, serving callbacks in between."""
-        wall0 = time.monotonic()
         lockstep = bool(self.cfg['lockstep'])
         self._publish_clock()
+        if self.cfg['wait_for_first_command']:
+            self._wait_for_first_command(executor)
+        wall0 = time.monotonic()
         while True:
             for _ in range(self.steps_per_imu):
                 self._check_timeout()
@@ -242,6 +250,22 @@ class PlantSim(Node):
                 timeout = max(0.0, (lock_deadline if waiting else deadline) - now)
                 executor.spin_once(timeout_sec=min(timeout, 0.05))
             self.awaiting_stamp = None
+
+    def _wait_for_first_command(self, executor) -> None:
+        """Publish the initial state at t = 0 until a motor command arrives (bounded)."""
+        self.get_logger().info('holding sim time at 0 until the first motor_cmd')
+        deadline = time.monotonic() + float(self.cfg['wait_for_first_command_timeout_s'])
+        next_pub = 0.0
+        while self.counts['commands'] == 0 and time.monotonic() < deadline:
+            if time.monotonic() >= next_pub:
+                self._publish_clock()
+                self._publish_imu()
+                self._publish_odom()
+                next_pub = time.monotonic() + 0.05
+            executor.spin_once(timeout_sec=0.01)
+        if self.counts['commands'] == 0:
+            self.get_logger().warning('no motor_cmd came: starting sim time anyway')
+        self.last_cmd_step = 0
 
     def _check_timeout(self) -> None:
         limit = float(self.get_parameter('command_timeout_s').value)
@@ -308,21 +332,24 @@ class PlantSim(Node):
     def _publish_health(self, wall0: float) -> None:
         wall = time.monotonic() - wall0
         sim = self.step_count * self.dt_s
-        lat = np.array(self.latency_ms) if self.latency_ms else np.array([np.nan])
+        lat = np.array(self.latency_ms) if self.latency_ms else np.zeros(1)
         level = DiagnosticStatus.WARN if self.timed_out else DiagnosticStatus.OK
         energy = self.x[st.ENERGY]
         self.diag.set_status(
             'plant', level, 'motors off (no command)' if self.timed_out else 'running',
             sim_time_s=sim, achieved_rtf=sim / wall if wall > 0 else 0.0,
-            latency_p50_ms=float(np.nanpercentile(lat, 50)),
-            latency_p99_ms=float(np.nanpercentile(lat, 99)),
-            latency_max_ms=float(np.nanmax(lat)), latency_samples=len(self.latency_ms),
+            latency_p50_ms=float(np.percentile(lat, 50)),
+            latency_p99_ms=float(np.percentile(lat, 99)),
+            latency_max_ms=float(np.max(lat)), latency_samples=len(self.latency_ms),
             commands=self.counts['commands'], refused=self.counts['refused'],
             clamped=self.counts['clamped'], timeouts=self.counts['timeouts'],
             energy_j_total=float(np.sum(energy)),
             **{f'energy_j_rotor_{i + 1}': float(e) for i, e in enumerate(energy)},
             z_m=float(self.x[2]))
         self.diag.publish_periodic()
+
+
+NODE_CLASS = PlantSim
 
 
 def main(args=None) -> int:

@@ -25,6 +25,8 @@
     odom_rate_hz: 100.0
     clock_period_s: 0.002
     command_timeout_s: 0.2       # sim seconds without motor_cmd -> motors off
+    wait_for_first_command: false   # true for an airborne start: hold t = 0 until the controllers answer
+    wait_for_first_command_timeout_s: 60.0
     lockstep: false
     lockstep_timeout_s: 0.02
     diagnostics_period_s: 1.0
