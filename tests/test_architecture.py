@@ -7,7 +7,9 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 PACKAGES = ('quad_plant', 'quad_control', 'quad_navigation', 'quad_msgs_tools')
 CORE_FILES = sorted(p for pkg in PACKAGES for p in (REPO / pkg / pkg / 'core').glob('*.py'))
-NODE_FILES = sorted(p for pkg in PACKAGES for p in (REPO / pkg / pkg).rglob('*_node.py'))
+# node modules: *_node.py files with a main() (layer_node.py is the layers' shared base, no node)
+NODE_FILES = sorted(p for pkg in PACKAGES for p in (REPO / pkg / pkg).rglob('*_node.py')
+                    if '\ndef main(' in p.read_text())
 
 
 def _imports(path: Path) -> set[str]:
