@@ -31,8 +31,8 @@ class Done(Exception):
 
 
 class OpenLoopDemo(Node):
-    def __init__(self) -> None:
-        super().__init__('open_loop_demo')
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__('open_loop_demo', **node_kwargs)
         v = declare_parameters(self, [
             Param('hover_voltage_v', -1.0, 'Hover voltage (-1 = trim of the preset)', min=-1.0,
                   max=12.0),
@@ -81,6 +81,9 @@ class OpenLoopDemo(Node):
                   f'{c["pulse_delta_v"]:+.2f} V on rotors 1+2 for {c["pulse_duration_s"]:g} s; '
                   f'peak |pitch| {self.max_pitch_deg:.1f} deg; final {where}', flush=True)
             raise Done
+
+
+NODE_CLASS = OpenLoopDemo
 
 
 def main(args=None) -> int:

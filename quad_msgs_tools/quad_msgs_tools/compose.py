@@ -1,0 +1,70 @@
+"""Compose several nodes in one process on one executor (Python's composition).
+
+``python -m quad_msgs_tools.compose --namespace /quad --node MODULE NAME SPEC ...`` where SPEC
+is a YAML mapping ``{files: [params.yaml, ...], params: {name: value}}``. Each node module
+exposes ``NODE_CLASS``, a Node subclass whose ``__init__(**node_kwargs)`` forwards the keyword
+arguments to ``Node.__init__``. A node with a ``run(executor)`` method (plant_sim, which paces
+simulation time) drives the shared executor; otherwise the executor spins.
+"""
+import argparse
+import importlib
+import sys
+
+import yaml
+
+from quad_msgs_tools.node_utils import ConfigError
+
+
+def _cli_args(namespace: str, spec: dict) -> list[str]:
+    args = ['--ros-args', '-r', f'__ns:={namespace}']
+    for f in spec.get('files', []):
+        args += ['--params-file', str(f)]
+    for k, v in (spec.get('params') or {}).items():
+        if isinstance(v, bool):
+            v = 'true' if v else 'false'
+        elif isinstance(v, (list, tuple)):
+            v = '[' + ','.join(str(x) for x in v) + ']'
+        args += ['-p', f'{k}:={v}']
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    ap = argparse.ArgumentParser(prog='compose')
+    ap.add_argument('--namespace', default='/quad')
+    ap.add_argument('--node', nargs=3, action='append', default=[],
+                    metavar=('MODULE', 'NAME', 'SPEC'))
+    args = ap.parse_args(argv)
+    rclpy.init(args=None)
+    nodes = []
+    code = 0
+    try:
+        executor = SingleThreadedExecutor()
+        for module, _name, spec in args.node:
+            cls = importlib.import_module(module).NODE_CLASS
+            node = cls(cli_args=_cli_args(args.namespace, yaml.safe_load(spec) or {}))
+            nodes.append(node)
+            executor.add_node(node)
+        driver = next((n for n in nodes if hasattr(n, 'run')), None)
+        if driver is not None:
+            driver.run(executor)
+        else:
+            executor.spin()
+    except ConfigError as exc:
+        print(f'ERROR: {exc}', file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for n in nodes:
+            try:
+                n.destroy_node()
+            except Exception:  # noqa: BLE001 - shutting down anyway
+                pass
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
