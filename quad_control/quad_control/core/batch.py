@@ -1,0 +1,329 @@
+"""Deterministic in-process closed loop: quad_plant Plant + layers 1-3, no DDS.
+
+Schedule (DESIGN.md timing; rates are arguments): plant 1 kHz, angle layer 500 Hz, height and
+position layers 100 Hz, layer-4 hooks 100 Hz. Within one plant tick k (t = k dt) the order is::
+
+    if outer tick:  hooks(runner, t)  ->  height.update, position.update   (state at t)
+    if angle tick:  angle.update -> mixer -> voltages (held until the next angle tick)
+                    motor override, if set, replaces the voltages (looping, raw tests)
+    if log tick:    append a log row (state at t, the voltages applied over [t, t + dt))
+    state <- plant.step(state, voltages, dt)
+
+Reference sources:
+
+- ``set_position_ref(x, y, z, yaw)``: world ENU [m], yaw [rad]; used by the height layer (z) and
+  the position layer (x, y, yaw).
+- ``set_attitude_ref(roll, pitch, yaw)``: external attitude reference (layer 4: LQT, fly-by-wire).
+  It is used whenever the position layer is disabled (``disable_position=True`` does both); with
+  the position layer enabled the position layer's output wins.
+- ``set_thrust(thrust_n)``: collective used while the height layer is disabled (default m g).
+- ``set_motor_override(v4)`` / ``clear_motor_override()``: raw rotor voltages that replace the
+  angle layer (the looping automaton's open-loop states).
+
+Example::
+
+    r = BatchRunner(os4_params())
+    r.set_position_ref(1.0, 0.0, 1.0, 0.0)
+    r.run(10.0)
+    log = r.log()            # BatchLog of numpy arrays
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Callable, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from quad_control.core.angle import AngleController
+from quad_control.core.height import HEIGHT_STATE_CODES, HeightAutomaton, HeightOutput
+from quad_control.core.mixer import Mixer, MixResult
+from quad_control.core.position import PositionPDT1
+from quad_plant.core.params import Effects, VehicleParams
+from quad_plant.core.plant import Plant
+
+Hook = Callable[['BatchRunner', float], None]
+
+LOG_FIELDS = ('t_s', 'state', 'euler_rad', 'position_ref', 'attitude_ref_rad', 'thrust_cmd_n',
+              'voltages_v', 'height_state', 'mix_rp_scale', 'mix_yaw_scale',
+              'mix_collective_shift_v', 'mix_saturated')
+
+
+@dataclass
+class BatchLog:
+    """Closed-loop log, one row per log tick.
+
+    Attributes:
+        t_s: (N,) time [s].
+        state: (N, 25) plant state (quad_plant.core.state layout: pos, vel, quat wxyz, omega_b,
+            rotor speeds, energy, induced velocity).
+        euler_rad: (N, 3) roll, pitch, yaw [rad] (ZYX).
+        position_ref: (N, 4) x, y, z [m], yaw [rad] (world).
+        attitude_ref_rad: (N, 3) roll, pitch, yaw reference seen by the angle layer (before its
+            clamp).
+        thrust_cmd_n: (N,) collective thrust command [N].
+        voltages_v: (N, 4) rotor voltages applied [V].
+        height_state: (N,) 0 IDLE, 1 CHANGE, 2 SETTLE, 3 HOVER, -1 height layer disabled.
+        mix_rp_scale, mix_yaw_scale, mix_collective_shift_v: (N,) mixer saturation report.
+        mix_saturated: (N,) bool.
+    """
+
+    t_s: np.ndarray
+    state: np.ndarray
+    euler_rad: np.ndarray
+    position_ref: np.ndarray
+    attitude_ref_rad: np.ndarray
+    thrust_cmd_n: np.ndarray
+    voltages_v: np.ndarray
+    height_state: np.ndarray
+    mix_rp_scale: np.ndarray
+    mix_yaw_scale: np.ndarray
+    mix_collective_shift_v: np.ndarray
+    mix_saturated: np.ndarray
+
+    @property
+    def position_m(self) -> np.ndarray:
+        """(N, 3) world position [m]."""
+        return self.state[:, 0:3]
+
+    @property
+    def velocity_m_s(self) -> np.ndarray:
+        """(N, 3) world velocity [m/s]."""
+        return self.state[:, 3:6]
+
+
+def euler_from_quat(qw: float, qx: float, qy: float, qz: float) -> tuple:
+    """ZYX Euler angles (roll, pitch, yaw) [rad] of a unit quaternion [w, x, y, z], body->world."""
+    r32 = 2.0 * (qy * qz + qw * qx)
+    r33 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    r31 = 2.0 * (qx * qz - qw * qy)
+    r21 = 2.0 * (qx * qy + qw * qz)
+    r11 = 1.0 - 2.0 * (qy * qy + qz * qz)
+    r31 = 1.0 if r31 > 1.0 else (-1.0 if r31 < -1.0 else r31)
+    return math.atan2(r32, r33), -math.asin(r31), math.atan2(r21, r11)
+
+
+class BatchRunner:
+    """Plant + angle/height/position layers on a fixed schedule.
+
+    Args:
+        params: vehicle parameters.
+        design: a ``ControllerDesign`` (default: ``design.cached_design(params)``; importing
+            python-control only then).
+        effects: plant effects (default all on).
+        rotor_scale: plant thrust scale per rotor (imbalance, MODEL_SPEC 4.3).
+        mixer_rotor_scale: scale factors the mixer compensates (None: off).
+        backend: plant backend ('numba' or 'numpy').
+        initial_position_m: start position (world) [m].
+        initial_yaw_rad: start yaw [rad].
+        rotors_at_hover: start with rotors at hover speed (hovering start).
+        plant_rate_hz, angle_rate_hz, outer_rate_hz, log_rate_hz: schedule; each of the last three
+            must divide plant_rate_hz.
+        tilt_compensation: height-layer tilt compensation.
+    """
+
+    def __init__(self, params: VehicleParams, design: Optional[object] = None,
+                 effects: Optional[Effects] = None,
+                 rotor_scale: Sequence[float] = (1.0, 1.0, 1.0, 1.0),
+                 mixer_rotor_scale: Optional[Sequence[float]] = None,
+                 backend: str = 'numba',
+                 initial_position_m: Sequence[float] = (0.0, 0.0, 1.0),
+                 initial_yaw_rad: float = 0.0, rotors_at_hover: bool = True,
+                 plant_rate_hz: float = 1000.0, angle_rate_hz: float = 500.0,
+                 outer_rate_hz: float = 100.0, log_rate_hz: float = 100.0,
+                 tilt_compensation: bool = True) -> None:
+        if design is None:
+            from quad_control.core.design import cached_design  # noqa: PLC0415
+            design = cached_design(params)
+        self.params = params
+        self.design = design
+        self.plant = Plant(params, effects=effects or Effects(), rotor_scale=tuple(rotor_scale),
+                           backend=backend)
+        self.dt_s = 1.0 / plant_rate_hz
+
+        def div(rate: float, name: str) -> int:
+            n = int(round(plant_rate_hz / rate))
+            if n < 1 or abs(n * rate - plant_rate_hz) > 1e-6 * plant_rate_hz:
+                raise ValueError(f'{name} must divide plant_rate_hz')
+            return n
+        self._angle_div = div(angle_rate_hz, 'angle_rate_hz')
+        self._outer_div = div(outer_rate_hz, 'outer_rate_hz')
+        self._log_div = div(log_rate_hz, 'log_rate_hz')
+        self.mixer = Mixer(params, rotor_scale_compensation=mixer_rotor_scale)
+        self.angle = AngleController(design.angle, self.mixer)  # type: ignore[attr-defined]
+        self.height = HeightAutomaton(design.height, self.mixer.characteristic,  # type: ignore
+                                      rate_hz=outer_rate_hz, tilt_compensation=tilt_compensation)
+        self.position = PositionPDT1(design.position, rate_hz=outer_rate_hz)  # type: ignore
+        self.hover_thrust_n = params.mass_kg * params.gravity_m_s2
+        self.state = self.plant.initial_state(position_m=tuple(initial_position_m),
+                                              yaw_rad=initial_yaw_rad,
+                                              rotors_at_hover=rotors_at_hover)
+        self.step_index = 0
+        p = self.state
+        self.position_ref = [float(p[0]), float(p[1]), float(p[2]), float(initial_yaw_rad)]
+        self.attitude_ref_ext = [0.0, 0.0, float(initial_yaw_rad)]
+        self.enabled: Dict[str, bool] = {'angle': True, 'height': True, 'position': True}
+        self.thrust_ext_n = self.hover_thrust_n
+        self.motor_override: Optional[np.ndarray] = None
+        self.hooks: List[Hook] = []
+        self.attitude_ref = [0.0, 0.0, float(initial_yaw_rad)]
+        self.thrust_cmd_n = self.hover_thrust_n
+        self.last_height: Optional[HeightOutput] = None
+        self.last_mix: Optional[MixResult] = None
+        self.voltages_v = self.mixer.hold_voltages(self.hover_thrust_n)
+        self._rows: List[tuple] = []
+
+    # ---------------------------------------------------------------- inputs
+    @property
+    def t_s(self) -> float:
+        """Simulation time [s]."""
+        return self.step_index * self.dt_s
+
+    def set_position_ref(self, x_m: float, y_m: float, z_m: float, yaw_rad: float) -> None:
+        """Reference position (world ENU) [m] and yaw [rad] for the height and position layers."""
+        vals = [float(x_m), float(y_m), float(z_m), float(yaw_rad)]
+        if not all(math.isfinite(v) for v in vals):
+            raise ValueError('set_position_ref: non-finite reference')
+        self.position_ref = vals
+
+    def set_attitude_ref(self, roll_rad: float, pitch_rad: float, yaw_rad: float,
+                         disable_position: bool = False) -> None:
+        """External attitude reference [rad], used while the position layer is disabled."""
+        vals = [float(roll_rad), float(pitch_rad), float(yaw_rad)]
+        if not all(math.isfinite(v) for v in vals):
+            raise ValueError('set_attitude_ref: non-finite reference')
+        self.attitude_ref_ext = vals
+        if disable_position:
+            self.enabled['position'] = False
+
+    def set_thrust(self, thrust_n: float) -> None:
+        """Collective thrust [N] used while the height layer is disabled."""
+        self.thrust_ext_n = float(thrust_n)
+
+    def enable(self, angle: Optional[bool] = None, height: Optional[bool] = None,
+               position: Optional[bool] = None) -> None:
+        """Switch layers on/off (None leaves a layer as it is).
+
+        Re-enabling the position layer restarts its filter at the measured position (no kick).
+        With the angle layer off and no override the rotors get the voltages of the current
+        collective thrust with no differential.
+        """
+        if position is not None:
+            if position and not self.enabled['position']:
+                self.position.reset(float(self.state[0]), float(self.state[1]))
+            self.enabled['position'] = bool(position)
+        if height is not None:
+            self.enabled['height'] = bool(height)
+        if angle is not None:
+            self.enabled['angle'] = bool(angle)
+
+    def set_motor_override(self, voltages_v: Sequence[float]) -> None:
+        """Raw rotor voltages (4,) [V] that replace the angle layer until cleared."""
+        v = np.asarray(voltages_v, dtype=float).reshape(4)
+        if not np.all(np.isfinite(v)):
+            raise ValueError('set_motor_override: non-finite voltage')
+        self.motor_override = np.clip(v, 0.0, self.params.u_max_v)
+
+    def clear_motor_override(self) -> None:
+        """Give the rotors back to the angle layer."""
+        self.motor_override = None
+
+    def add_hook(self, callback: Hook) -> None:
+        """Register callback(runner, t_s), called at the outer rate before the outer layers."""
+        self.hooks.append(callback)
+
+    # ---------------------------------------------------------------- measurements
+    def euler(self) -> tuple:
+        """(roll, pitch, yaw) [rad] of the current state."""
+        s = self.state
+        return euler_from_quat(s[6], s[7], s[8], s[9])
+
+    # ---------------------------------------------------------------- loop
+    def _outer(self, t: float, s: np.ndarray, eul: tuple) -> None:
+        for hook in self.hooks:
+            hook(self, t)
+        ref = self.position_ref
+        if self.enabled['height']:
+            h = self.height.update(t, ref[2], float(s[2]), float(s[5]), eul[0], eul[1])
+            self.last_height = h
+            self.thrust_cmd_n = h.thrust_n
+        else:
+            self.thrust_cmd_n = self.thrust_ext_n
+        if self.enabled['position']:
+            p = self.position.update(float(s[0]), float(s[1]), eul[2], ref[0], ref[1], ref[3])
+            self.attitude_ref = [p.roll_ref_rad, p.pitch_ref_rad, p.yaw_ref_rad]
+        else:
+            self.attitude_ref = list(self.attitude_ref_ext)
+
+    def run(self, duration_s: float) -> None:
+        """Advance the closed loop by duration_s [s] (rounded to whole plant steps)."""
+        n = int(round(duration_s / self.dt_s))
+        dt = self.dt_s
+        plant_step = self.plant.step
+        step_n = getattr(self.plant, 'step_n', None)
+        ad, od, ld = self._angle_div, self._outer_div, self._log_div
+        chunk = math.gcd(math.gcd(ad, od), ld)
+        rows = self._rows
+        s = self.state
+        k_end = self.step_index + n
+        while self.step_index < k_end:
+            k = self.step_index
+            t = k * dt
+            if k % chunk == 0:
+                eul = euler_from_quat(s[6], s[7], s[8], s[9])
+                if k % od == 0:
+                    self.state = s
+                    self._outer(t, s, eul)
+                    s = self.state  # a hook may have replaced the state
+                if k % ad == 0:
+                    if self.enabled['angle']:
+                        a = self.attitude_ref
+                        mix = self.angle.update(eul[0], eul[1], eul[2], (s[10], s[11], s[12]),
+                                                a[0], a[1], a[2], self.thrust_cmd_n)
+                        self.last_mix = mix
+                        self.voltages_v = mix.voltages_v
+                    else:
+                        self.voltages_v = self.mixer.hold_voltages(self.thrust_cmd_n)
+                    if self.motor_override is not None:
+                        self.voltages_v = self.motor_override
+                if k % ld == 0:
+                    rows.append(self._row(t, s, eul))
+            m = min(chunk - k % chunk, k_end - k)  # plant steps until the next event
+            if m > 1 and step_n is not None:
+                s = step_n(s, self.voltages_v, dt, m)
+            else:
+                for _ in range(m):
+                    s = plant_step(s, self.voltages_v, dt)
+            self.step_index = k + m
+        self.state = s
+
+    def run_until(self, t_end_s: float) -> None:
+        """Advance to simulation time t_end_s [s]."""
+        self.run(max(0.0, t_end_s - self.t_s))
+
+    def _row(self, t: float, s: np.ndarray, eul: tuple) -> tuple:
+        m = self.last_mix
+        if self.enabled['height']:
+            hs = HEIGHT_STATE_CODES[self.height.state]
+        else:
+            hs = -1
+        if m is None or self.motor_override is not None or not self.enabled['angle']:
+            mix = (1.0, 1.0, 0.0, False)
+        else:
+            mix = (m.roll_pitch_scale, m.yaw_scale, m.collective_shift_v, m.saturated)
+        return (t, s.copy(), eul, tuple(self.position_ref), tuple(self.attitude_ref),
+                self.thrust_cmd_n, np.array(self.voltages_v, dtype=float), hs) + mix
+
+    def log(self) -> BatchLog:
+        """The log so far as numpy arrays (a copy)."""
+        rows = self._rows
+        if not rows:
+            z = np.zeros((0,))
+            return BatchLog(z, np.zeros((0, 25)), np.zeros((0, 3)), np.zeros((0, 4)),
+                            np.zeros((0, 3)), z, np.zeros((0, 4)), z.astype(int), z, z, z,
+                            z.astype(bool))
+        cols = list(zip(*rows))
+        return BatchLog(np.array(cols[0]), np.array(cols[1]), np.array(cols[2]),
+                        np.array(cols[3]), np.array(cols[4]), np.array(cols[5]),
+                        np.array(cols[6]), np.array(cols[7], dtype=int), np.array(cols[8]),
+                        np.array(cols[9]), np.array(cols[10]), np.array(cols[11], dtype=bool))
