@@ -20,7 +20,9 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
-
+            'angle_controller=quad_control.angle_node:main',
+            'height_controller=quad_control.height_node:main',
+            'position_controller=quad_control.position_node:main',
         ],
     },
 )

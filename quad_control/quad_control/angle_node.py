@@ -1,0 +1,177 @@
+"""angle_controller: layer 1, the roll/pitch/yaw cascade with the attitude-priority mixer.
+
+Computes on every ``imu`` frame and answers with a motor command stamped with that frame's
+stamp (the plant measures the state->motor loop latency from it).
+
+Subscribes
+    imu               sensor_msgs/Imu                 attitude and body rates (500 Hz)
+    attitude_cmd      geometry_msgs/QuaternionStamped roll/pitch/yaw reference (position layer,
+                                                      fly-by-wire or LQT)
+    thrust_cmd        geometry_msgs/WrenchStamped     force.z = collective thrust [N]
+    angle/enable      std_msgs/Bool (transient local) the executive's switch
+Publishes
+    motor_cmd         sensor_msgs/JointState          effort = voltage [V], rotor_1..rotor_4
+    /diagnostics      refused references, stale state (safe descent), mixer saturation
+Parameters (ros2_ws/config/control.yaml)
+    vehicle.preset, enabled_at_start, state_timeout_s, reference_timeout_s (layer_node.py)
+    max_attitude_ref_rad      references tilting more than this are refused (held: last good);
+                              accepted ones are clamped to the paper's +-8 deg by the cascade
+    max_thrust_n              thrust commands above this are refused
+    safe_descent_thrust_fraction   collective (x hover thrust) of the stale-state safe mode
+    rotor_scale_compensation  known per-rotor thrust scales to compensate ([] = off, default)
+
+Without a thrust command the layer holds the trim (hover thrust). With no attitude reference it
+holds level at the yaw it had when enabled. A stale imu (none within state_timeout_s of sim
+time) makes it command a safe level descent at reduced thrust and report it.
+"""
+import math
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import QuaternionStamped, WrenchStamped
+from sensor_msgs.msg import Imu, JointState
+
+from quad_control.layer_node import LayerNode, Staleness
+from quad_msgs_tools import qos, topics
+from quad_msgs_tools.convert import euler_from_quat, motor_cmd_msg, quat_from_msg
+from quad_msgs_tools.node_utils import Param, run_node
+
+
+class AngleControllerNode(LayerNode):
+    LAYER = 'angle'
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__('angle_controller', [
+            Param('max_attitude_ref_rad', 0.6, 'Refuse attitude references beyond this tilt',
+                  min=0.01, max=1.5),
+            Param('max_thrust_n', 40.0, 'Refuse thrust commands above this [N]', min=0.1,
+                  max=1e3),
+            Param('safe_descent_thrust_fraction', 0.9,
+                  'Collective of the stale-state safe descent (x hover thrust)', min=0.3,
+                  max=1.0),
+            Param('rotor_scale_compensation', [0.0],
+                  'Known thrust scale k_i per rotor to compensate ([0.0] = off)',
+                  read_only=True),
+        ], **node_kwargs)
+        from quad_control.core.angle import AngleController
+        from quad_control.core.mixer import Mixer
+        comp = [float(k) for k in self.cfg['rotor_scale_compensation']]
+        comp_arg = comp if len(comp) == 4 else None
+        self.mixer = Mixer(self.vehicle, rotor_scale_compensation=comp_arg)
+        self.ctrl = AngleController(self.design.angle, self.mixer)
+        self.hover_thrust_n = self.vehicle.mass_kg * self.vehicle.gravity_m_s2
+        self.attitude_ref: tuple[float, float, float] | None = None
+        self.thrust_n: float | None = None
+        self.last_att = None  # (roll, pitch, yaw, omega) of the last imu frame
+        self.imu_fresh = Staleness('imu', self.cfg['state_timeout_s'])
+        self.ref_fresh = Staleness('attitude_cmd', self.cfg['reference_timeout_s'])
+        self.thrust_fresh = Staleness('thrust_cmd', self.cfg['reference_timeout_s'])
+        self.saturated_frames = 0
+        self.frames = 0
+        self.pub = self.create_publisher(JointState, topics.MOTOR_CMD, qos.COMMAND)
+        self.create_subscription(Imu, topics.IMU, self._on_imu, qos.SENSOR)
+        self.create_subscription(QuaternionStamped, topics.ATTITUDE_CMD, self._on_attitude,
+                                 qos.COMMAND)
+        self.create_subscription(WrenchStamped, topics.THRUST_CMD, self._on_thrust, qos.COMMAND)
+        self.create_timer(0.02, self._watchdog)
+        self.create_timer(1.0, self._health)
+
+    # --- inputs --------------------------------------------------------------------------
+    def _on_attitude(self, msg: QuaternionStamped) -> None:
+        try:
+            roll, pitch, yaw = euler_from_quat(quat_from_msg(msg.quaternion))
+        except ValueError as exc:
+            self.refuse('attitude_cmd', str(exc))
+            return
+        lim = self.cfg['max_attitude_ref_rad']
+        if abs(roll) > lim or abs(pitch) > lim:
+            self.refuse('attitude_cmd', f'roll {math.degrees(roll):.1f} deg / pitch '
+                        f'{math.degrees(pitch):.1f} deg beyond {math.degrees(lim):.1f} deg')
+            return
+        self.attitude_ref = (roll, pitch, yaw)
+        if self.ref_fresh.touch(self.now_s()):
+            self.diag.report(DiagnosticStatus.OK, 'attitude_cmd fresh again', name='attitude_cmd')
+
+    def _on_thrust(self, msg: WrenchStamped) -> None:
+        f = msg.wrench.force.z
+        if not math.isfinite(f) or f < 0.0 or f > self.cfg['max_thrust_n']:
+            self.refuse('thrust_cmd', f'force.z={f!r} N outside [0, {self.cfg["max_thrust_n"]:g}]')
+            return
+        self.thrust_n = float(f)
+        if self.thrust_fresh.touch(self.now_s()):
+            self.diag.report(DiagnosticStatus.OK, 'thrust_cmd fresh again', name='thrust_cmd')
+
+    def on_enable_changed(self, enabled: bool) -> None:
+        # a re-enabled layer starts level at the current yaw, with the trim, until told more
+        self.attitude_ref = None
+        self.thrust_n = None
+
+    def _on_imu(self, msg: Imu) -> None:
+        try:
+            q = quat_from_msg(msg.orientation)
+            w = (msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z)
+            if not all(math.isfinite(v) for v in w):
+                raise ValueError('angular velocity is not finite')
+        except ValueError as exc:
+            self.refuse('imu', str(exc))
+            return
+        roll, pitch, yaw = euler_from_quat(q)
+        self.last_att = (roll, pitch, yaw, w)
+        if self.imu_fresh.touch(self.now_s()):
+            self.diag.report(DiagnosticStatus.OK, 'imu fresh again: normal control',
+                             name='imu')
+        if not self.enabled:
+            return
+        if self.attitude_ref is None:
+            self.attitude_ref = (0.0, 0.0, yaw)
+        thrust = self.hover_thrust_n if self.thrust_n is None else self.thrust_n
+        res = self.ctrl.update(roll, pitch, yaw, w, *self.attitude_ref, thrust)
+        self.frames += 1
+        self.saturated_frames += bool(res.saturated)
+        self.pub.publish(motor_cmd_msg(msg.header.stamp, res.voltages_v))
+
+    # --- safety --------------------------------------------------------------------------
+    def _watchdog(self) -> None:
+        now = self.now_s()
+        for s in (self.ref_fresh, self.thrust_fresh):
+            if s.check(now) and self.enabled:
+                self.diag.report(DiagnosticStatus.WARN,
+                                 f'{s.name} stale for {s.timeout_s:g} s: holding the last valid',
+                                 name=s.name)
+        went_stale = self.imu_fresh.check(now)
+        if not self.enabled or not self.imu_fresh.stale:
+            return
+        if went_stale:
+            self.diag.report(DiagnosticStatus.ERROR,
+                             f'imu stale for {self.imu_fresh.timeout_s:g} s: safe level descent '
+                             f'at {self.cfg["safe_descent_thrust_fraction"]:.0%} hover thrust',
+                             name='imu')
+            self.get_logger().error('imu stale: safe level descent')
+        frac = self.cfg['safe_descent_thrust_fraction']
+        if self.last_att is not None:
+            r, p, y, w = self.last_att
+            res = self.ctrl.level_descent(r, p, y, (0.0, 0.0, 0.0), self.hover_thrust_n, frac)
+            u = res.voltages_v
+        else:
+            from quad_control.core.angle import safe_descent_voltages
+            u = safe_descent_voltages(self.mixer, self.hover_thrust_n, frac)
+        self.pub.publish(motor_cmd_msg(self.get_clock().now().to_msg(), u))
+
+    def _health(self) -> None:
+        if self.frames:
+            frac = self.saturated_frames / self.frames
+            level = DiagnosticStatus.WARN if frac > 0.5 else DiagnosticStatus.OK
+            self.diag.set_status('mixer', level, 'mixer saturation', frames=self.frames,
+                                 saturated_fraction=frac, enabled=self.enabled)
+            self.diag.publish_periodic()
+            self.frames = self.saturated_frames = 0
+
+
+NODE_CLASS = AngleControllerNode
+
+
+def main(args=None) -> int:
+    return run_node(NODE_CLASS, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,119 @@
+"""height_controller: layer 2, the three-state height automaton (CHANGE / SETTLE / HOVER).
+
+Computes on every ``odom`` message (100 Hz) while enabled.
+
+Subscribes
+    odom              nav_msgs/Odometry               z and vertical speed (twist rotated to world)
+    position_ref      geometry_msgs/PoseStamped       z is this layer's reference
+    height/enable     std_msgs/Bool (transient local) the executive's switch
+Publishes
+    thrust_cmd        geometry_msgs/WrenchStamped     force.z = collective thrust [N], base_link
+    height/state      std_msgs/String (transient local) CHANGE, SETTLE, HOVER (IDLE before the
+                                                      first reference)
+    /diagnostics      refused references, stale odom, automaton transitions
+Parameters (ros2_ws/config/control.yaml)
+    vehicle.preset, enabled_at_start, state_timeout_s, reference_timeout_s, envelope.* (layer_node)
+    tilt_compensation   divide the collective by cos(roll) cos(theta)
+
+With no reference yet the layer holds the height it had when enabled. The integrator is never
+reset (paper section 4.2); disabling the layer freezes the automaton where it is.
+"""
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+from std_msgs.msg import String
+
+from quad_control.layer_node import LayerNode, Staleness
+from quad_msgs_tools import qos, topics
+from quad_msgs_tools.convert import euler_from_quat, quat_from_msg
+from quad_msgs_tools.node_utils import Param, run_node
+
+
+def world_velocity(msg: Odometry, q_wxyz) -> np.ndarray:
+    """The odom twist (base_link) rotated to the world frame [m/s]."""
+    from quad_plant.core.state import rotation_matrix
+    v = msg.twist.twist.linear
+    return rotation_matrix(q_wxyz) @ np.array([v.x, v.y, v.z])
+
+
+class HeightControllerNode(LayerNode):
+    LAYER = 'height'
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__('height_controller', [
+            Param('tilt_compensation', True, 'Divide the collective by cos(roll) cos(pitch)',
+                  read_only=True),
+        ], **node_kwargs)
+        from quad_control.core.height import HeightAutomaton
+        from quad_control.core.mixer import StaticCharacteristic
+        self.automaton = HeightAutomaton(self.design.height, StaticCharacteristic(self.vehicle),
+                                         rate_hz=100.0,
+                                         tilt_compensation=self.cfg['tilt_compensation'])
+        self.z_ref: float | None = None
+        self.odom_fresh = Staleness('odom', self.cfg['state_timeout_s'])
+        self.n_transitions = 0
+        self.pub = self.create_publisher(WrenchStamped, topics.THRUST_CMD, qos.COMMAND)
+        self.pub_state = self.create_publisher(String, topics.state_topic('height'), qos.LATCHED)
+        self.pub_state.publish(String(data=self.automaton.state_name))
+        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
+        self.create_subscription(PoseStamped, topics.POSITION_REF, self._on_ref, qos.COMMAND)
+        self.create_timer(0.05, self._watchdog)
+
+    def _on_ref(self, msg: PoseStamped) -> None:
+        try:
+            _, _, z, _ = self.validate_position_ref(msg)
+        except ValueError as exc:
+            self.refuse('position_ref', str(exc))
+            return
+        self.z_ref = z
+
+    def _on_odom(self, msg: Odometry) -> None:
+        try:
+            q = quat_from_msg(msg.pose.pose.orientation)
+            z = float(msg.pose.pose.position.z)
+            vz = float(world_velocity(msg, q)[2])
+            if not np.isfinite(z) or not np.isfinite(vz):
+                raise ValueError('position/velocity not finite')
+        except ValueError as exc:
+            self.refuse('odom', str(exc))
+            return
+        if self.odom_fresh.touch(self.now_s()):
+            self.diag.report(DiagnosticStatus.OK, 'odom fresh again', name='odom')
+        if not self.enabled:
+            return
+        if self.z_ref is None:
+            self.z_ref = z
+        roll, pitch, _ = euler_from_quat(q)
+        t = self.now_s()
+        out = self.automaton.update(t, self.z_ref, z, vz, roll, pitch)
+        cmd = WrenchStamped()
+        cmd.header.stamp = msg.header.stamp
+        cmd.header.frame_id = topics.BODY_FRAME
+        cmd.wrench.force.z = float(out.thrust_n)
+        self.pub.publish(cmd)
+        if len(self.automaton.transitions) != self.n_transitions:
+            for tr in self.automaton.transitions[self.n_transitions:]:
+                t_s, a, b, why = tr
+                self.get_logger().info(f'height automaton {a} -> {b} at {t_s:.2f} s ({why})')
+                self.diag.report(DiagnosticStatus.OK, f'{a} -> {b}: {why}', name='automaton',
+                                 t_s=t_s, z_ref_m=self.z_ref, z_m=z)
+            self.n_transitions = len(self.automaton.transitions)
+            self.pub_state.publish(String(data=self.automaton.state_name))
+
+    def _watchdog(self) -> None:
+        if self.odom_fresh.check(self.now_s()) and self.enabled:
+            self.diag.report(DiagnosticStatus.ERROR,
+                             f'odom stale for {self.odom_fresh.timeout_s:g} s: no thrust_cmd '
+                             '(the angle layer holds the last one)', name='odom')
+
+
+NODE_CLASS = HeightControllerNode
+
+
+def main(args=None) -> int:
+    return run_node(NODE_CLASS, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

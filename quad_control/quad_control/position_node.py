@@ -1,0 +1,111 @@
+"""position_controller: layer 3, PDT1 per world axis, outputs rotated by the current yaw.
+
+Computes on every ``odom`` message (100 Hz) while enabled.
+
+Subscribes
+    odom              nav_msgs/Odometry               x, y and yaw
+    position_ref      geometry_msgs/PoseStamped       x, y and yaw are this layer's reference
+    position/enable   std_msgs/Bool (transient local) the executive's switch
+Publishes
+    attitude_cmd      geometry_msgs/QuaternionStamped roll/pitch references (clamped +-8 deg),
+                                                      yaw reference passed through
+    /diagnostics      refused references, stale odom, time saturated at the 8 deg clamp
+Parameters (ros2_ws/config/control.yaml)
+    vehicle.preset, enabled_at_start, state_timeout_s, reference_timeout_s, envelope.* (layer_node)
+
+With no reference yet the layer holds the position and yaw it had when enabled. The derivative
+filter restarts at the measured position on every enable (no derivative kick).
+"""
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, QuaternionStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+
+from quad_control.layer_node import LayerNode, Staleness
+from quad_msgs_tools import qos, topics
+from quad_msgs_tools.convert import euler_from_quat, quat_from_euler, quat_from_msg, quat_to_msg
+from quad_msgs_tools.node_utils import run_node
+
+
+class PositionControllerNode(LayerNode):
+    LAYER = 'position'
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__('position_controller', [], **node_kwargs)
+        from quad_control.core.position import PositionPDT1
+        self.pdt1 = PositionPDT1(self.design.position, rate_hz=100.0)
+        self.ref: tuple[float, float, float] | None = None
+        self.odom_fresh = Staleness('odom', self.cfg['state_timeout_s'])
+        self.ticks = 0
+        self.saturated_ticks = 0
+        self.pub = self.create_publisher(QuaternionStamped, topics.ATTITUDE_CMD, qos.COMMAND)
+        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
+        self.create_subscription(PoseStamped, topics.POSITION_REF, self._on_ref, qos.COMMAND)
+        self.create_timer(0.05, self._watchdog)
+        self.create_timer(1.0, self._health)
+        self._reset_filter = True
+
+    def _on_ref(self, msg: PoseStamped) -> None:
+        try:
+            x, y, _, yaw = self.validate_position_ref(msg)
+        except ValueError as exc:
+            self.refuse('position_ref', str(exc))
+            return
+        self.ref = (x, y, yaw)
+
+    def on_enable_changed(self, enabled: bool) -> None:
+        self._reset_filter = True
+
+    def _on_odom(self, msg: Odometry) -> None:
+        try:
+            q = quat_from_msg(msg.pose.pose.orientation)
+            x, y = float(msg.pose.pose.position.x), float(msg.pose.pose.position.y)
+            if not np.isfinite(x) or not np.isfinite(y):
+                raise ValueError('position not finite')
+        except ValueError as exc:
+            self.refuse('odom', str(exc))
+            return
+        if self.odom_fresh.touch(self.now_s()):
+            self.diag.report(DiagnosticStatus.OK, 'odom fresh again', name='odom')
+        if not self.enabled:
+            return
+        _, _, yaw = euler_from_quat(q)
+        if self.ref is None:
+            self.ref = (x, y, yaw)
+        if self._reset_filter:
+            self.pdt1.reset(x, y)
+            self._reset_filter = False
+        out = self.pdt1.update(x, y, yaw, *self.ref)
+        self.ticks += 1
+        self.saturated_ticks += bool(out.saturated)
+        cmd = QuaternionStamped()
+        cmd.header.stamp = msg.header.stamp
+        cmd.header.frame_id = topics.WORLD_FRAME
+        cmd.quaternion = quat_to_msg(quat_from_euler(out.roll_ref_rad, out.pitch_ref_rad,
+                                                     out.yaw_ref_rad))
+        self.pub.publish(cmd)
+
+    def _watchdog(self) -> None:
+        if self.odom_fresh.check(self.now_s()) and self.enabled:
+            self.diag.report(DiagnosticStatus.ERROR,
+                             f'odom stale for {self.odom_fresh.timeout_s:g} s: no attitude_cmd '
+                             '(the angle layer holds the last one)', name='odom')
+
+    def _health(self) -> None:
+        if self.ticks:
+            self.diag.set_status('pdt1', DiagnosticStatus.OK, 'position layer', ticks=self.ticks,
+                                 saturated_fraction=self.saturated_ticks / self.ticks,
+                                 enabled=self.enabled)
+            self.diag.publish_periodic()
+            self.ticks = self.saturated_ticks = 0
+
+
+NODE_CLASS = PositionControllerNode
+
+
+def main(args=None) -> int:
+    return run_node(NODE_CLASS, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
