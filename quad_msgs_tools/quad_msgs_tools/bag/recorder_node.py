@@ -1,0 +1,309 @@
+"""recorder: records the topics of a flight to a rosbag2 bag (rosbags; raw CDR bytes unchanged).
+
+Run: ``python -m quad_msgs_tools.bag.recorder_node --ros-args -r __ns:=/quad``
+(add ``-p use_sim_time:=true`` under sim time, ``-p storage:=sqlite3``, ``-p bag_path:=...``).
+
+Subscribes:
+    every topic in ``topics`` (default: the quad topics of topics.QUAD_TOPICS under the node
+    namespace, plus /diagnostics and /joy, plus /clock if ``record_clock``), with the type taken
+    from the graph. Topics are (re)discovered every ``discovery_period_s``, so late publishers are
+    picked up. Subscriptions are ``raw=True``; their QoS follows the publishers (reliable unless a
+    publisher is best effort; transient local if every publisher is, so latched values arrive).
+Publishes:
+    /diagnostics (diagnostic_msgs/DiagnosticArray): every ``diagnostics_period_s`` (wall clock),
+        messages written per topic, total, dropped (publisher sequence gaps on single-publisher
+        topics, plus write failures), messages waiting for the first /clock.
+Services: none.
+Parameters:
+    bag_path (str, ''): bag folder to create; '' -> <bags dir>/<YYYYmmdd_HHMMSS> where the bags
+        dir is $QUAD_BAG_DIR, else the repository's ros2_ws/bags, else ./bags.
+    storage (str, 'mcap'): 'mcap' or 'sqlite3'.
+    topics (str[], []): topics to record (relative names resolve under the namespace);
+        [] -> the default set above.
+    record_clock (bool, False): also record /clock with the default set.
+    flush_period_s (float, 0.5): how often the bag is made durable (MCAP chunk close + fsync,
+        sqlite3 commit) and the journal extended: a SIGKILL loses at most about this much.
+    fsync (bool, True): fsync on every flush (power-cut safety; costs little at 2 Hz).
+    discovery_period_s (float, 1.0): period of the graph re-check for new topics.
+    queue_depth (int, 1000): subscription history depth (covers a ~0.5 s executor stall at the
+        full quad traffic of ~1.5k msgs/s).
+    diagnostics_period_s (float, 1.0): period of the /diagnostics status.
+
+Timestamps: the bag time of a message is its receive time on the node clock (so sim time with
+use_sim_time:=true). Under sim time, messages received before the first /clock are held (up to
+10000) and written with the first valid clock time.
+
+SIGINT and SIGTERM close the bag cleanly (metadata.yaml written, journal removed), exit code 0
+(Python signal handlers, see bag/signals.py; exit 2 on a refused parameter).
+A SIGKILL leaves a bag that ``quad-bag recover <bag>`` turns into a valid bag.
+"""
+from __future__ import annotations
+
+import datetime
+import os
+from pathlib import Path
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
+
+from quad_msgs_tools import topics as T
+from quad_msgs_tools.bag.common import BagError
+from quad_msgs_tools.bag.record import BagWriter
+from quad_msgs_tools.diagnostics import DiagnosticsReporter, OK, WARN
+from quad_msgs_tools.bag.signals import StopOnSignal
+from quad_msgs_tools.node_utils import ConfigError, declare_parameters, Param
+
+MAX_PENDING = 10000
+
+PARAMS = (
+    Param('bag_path', '', 'bag folder to create; empty: <bags dir>/<timestamp>'),
+    Param('storage', 'mcap', 'storage plugin', choices=('mcap', 'sqlite3'), read_only=True),
+    Param('topics', [''], 'topics to record; empty: the quad topics + /diagnostics + /joy',
+          read_only=True),
+    Param('record_clock', False, 'also record /clock with the default topic set', read_only=True),
+    Param('flush_period_s', 0.5, 'period of the durable flush (chunk close / commit, fsync)',
+          min=0.05, max=10.0, read_only=True),
+    Param('fsync', True, 'fsync storage and journal on every flush', read_only=True),
+    Param('discovery_period_s', 1.0, 'period of the graph re-check for new topics',
+          min=0.1, max=60.0, read_only=True),
+    Param('queue_depth', 1000, 'subscription history depth', min=1, max=100000, read_only=True),
+    Param('diagnostics_period_s', 1.0, 'period of the /diagnostics status', min=0.1, max=60.0,
+          read_only=True),
+)
+
+
+def default_bags_dir() -> Path:
+    """$QUAD_BAG_DIR, else the repository's ros2_ws/bags (when it exists), else ./bags."""
+    env = os.environ.get('QUAD_BAG_DIR')
+    if env:
+        return Path(env)
+    repo_bags = Path(__file__).resolve().parents[3] / 'ros2_ws' / 'bags'
+    if repo_bags.parent.is_dir():
+        return repo_bags
+    return Path('bags')
+
+
+def _qos_time(d) -> QosTime:
+    ns = int(d.nanoseconds)
+    return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def qos_from_rclpy(q: QoSProfile) -> Qos:
+    """An rclpy QoS profile (from the graph) as rosbags' Qos (rmw enum values are shared)."""
+    def enum(cls, v, unknown):
+        try:
+            return cls(int(v))
+        except ValueError:
+            return unknown
+    return Qos(history=enum(QosHistory, q.history, QosHistory.UNKNOWN), depth=int(q.depth),
+               reliability=enum(QosReliability, q.reliability, QosReliability.UNKNOWN),
+               durability=enum(QosDurability, q.durability, QosDurability.UNKNOWN),
+               deadline=_qos_time(q.deadline), lifespan=_qos_time(q.lifespan),
+               liveliness=enum(QosLiveliness, q.liveliness, QosLiveliness.UNKNOWN),
+               liveliness_lease_duration=_qos_time(q.liveliness_lease_duration),
+               avoid_ros_namespace_conventions=bool(q.avoid_ros_namespace_conventions))
+
+
+def subscription_qos(offered: list[QoSProfile], depth: int) -> QoSProfile:
+    """A subscription QoS compatible with every offered profile (as rosbag2's adaptive QoS)."""
+    reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered) and offered
+    latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered) and offered
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+class RecorderNode(Node):
+    """Records topics to a crash-safe bag; see the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__('recorder')
+        p = declare_parameters(self, PARAMS)
+        self._depth = int(p['queue_depth'])
+        wanted = [t for t in p['topics'] if t]
+        if not wanted:
+            wanted = list(T.QUAD_TOPICS) + [T.DIAGNOSTICS, T.JOY]
+            if p['record_clock']:
+                wanted.append(T.CLOCK)
+        self._wanted = sorted({self.resolve_topic_name(t) for t in wanted})
+        path = p['bag_path'] or str(
+            default_bags_dir() / datetime.datetime.now().strftime('%Y%m%d_%H%M%S'))
+        try:
+            self._bag = BagWriter(path, storage=p['storage'], fsync=bool(p['fsync']))
+        except BagError as exc:
+            raise ConfigError(f"parameter 'bag_path': {exc}") from None
+        self.bag_path = self._bag.path
+        self._sim_time = bool(self.get_parameter('use_sim_time').value)
+        self._subs: dict[str, object] = {}
+        self._conns: dict[str, object] = {}
+        self._pending: list[tuple[str, bytes]] = []
+        self._last_seq: dict[str, int] = {}
+        self._single_pub: dict[str, bool] = {}
+        self.dropped: dict[str, int] = {}
+        self.write_errors = 0
+        self._closed = False
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._diag = DiagnosticsReporter(self)
+        self.create_timer(float(p['flush_period_s']), self._flush, clock=steady)
+        self.create_timer(float(p['discovery_period_s']), self._discover, clock=steady)
+        self.create_timer(float(p['diagnostics_period_s']), self._publish_diag, clock=steady)
+        self.get_logger().info(f'recording to {self.bag_path} ({p["storage"]}), '
+                               f'{len(self._wanted)} topics wanted')
+        self._discover()
+
+    # -- discovery ----------------------------------------------------------------------
+
+    def _discover(self) -> None:
+        graph = dict(self.get_topic_names_and_types())
+        for topic in self._wanted:
+            types = graph.get(topic)
+            if not types:
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if topic in self._subs:
+                self._single_pub[topic] = len(infos) == 1
+                continue
+            if not infos:
+                continue  # only subscribers so far: wait for a publisher (its QoS matters)
+            msgtype = types[0]
+            if len(types) > 1:
+                self.get_logger().warning(f'{topic} has several types {types}; recording '
+                                          f'{msgtype}')
+            offered = [i.qos_profile for i in infos]
+            try:
+                conn = self._bag.add_connection(topic, msgtype,
+                                                [qos_from_rclpy(q) for q in offered])
+            except BagError as exc:
+                self.get_logger().error(f'not recording: {exc}')
+                self._subs[topic] = None
+                continue
+            cls = _import_type(msgtype)
+            self._conns[topic] = conn
+            self._single_pub[topic] = len(infos) == 1
+            self.dropped[topic] = 0
+            self._subs[topic] = self.create_subscription(
+                cls, topic, lambda data, info, t=topic: self._on_msg(t, data, info),
+                subscription_qos(offered, self._depth), raw=True)
+            self.get_logger().info(f'recording {topic} [{msgtype}]')
+
+    # -- recording ----------------------------------------------------------------------
+
+    def _on_msg(self, topic: str, data: bytes, info: dict) -> None:
+        if self._closed:
+            return
+        seq = info.get('publication_sequence_number') if isinstance(info, dict) else None
+        if seq is not None and self._single_pub.get(topic):
+            last = self._last_seq.get(topic)
+            if last is not None and seq > last + 1:
+                self.dropped[topic] += seq - last - 1
+            self._last_seq[topic] = seq
+        t_ns = self.get_clock().now().nanoseconds
+        if self._sim_time and t_ns == 0:
+            if len(self._pending) < MAX_PENDING:
+                self._pending.append((topic, data))
+            else:
+                self.dropped[topic] += 1
+            return
+        if self._pending:
+            pending, self._pending = self._pending, []
+            for tp, d in pending:
+                self._write(tp, t_ns, d)
+        self._write(topic, t_ns, data)
+
+    def _write(self, topic: str, t_ns: int, data: bytes) -> None:
+        try:
+            self._bag.write(self._conns[topic], t_ns, data)
+        except Exception as exc:  # noqa: BLE001 - a full disk must not kill the recorder
+            self.write_errors += 1
+            self.dropped[topic] += 1
+            self.get_logger().error(f'write failed on {topic}: {exc}',
+                                    throttle_duration_sec=5.0)
+
+    def _flush(self) -> None:
+        if self._closed:
+            return
+        try:
+            self._bag.flush()
+        except Exception as exc:  # noqa: BLE001
+            self.get_logger().error(f'flush failed: {exc}', throttle_duration_sec=5.0)
+
+    def counts(self) -> dict[str, int]:
+        """Messages written per topic."""
+        return {t: self._bag.counts[c.id] for t, c in self._conns.items()}
+
+    def _publish_diag(self) -> None:
+        dropped = sum(self.dropped.values())
+        values = {'bag': str(self.bag_path), 'messages': self._bag.total, 'dropped': dropped,
+                  'write_errors': self.write_errors, 'waiting_for_clock': len(self._pending)}
+        for t, n in sorted(self.counts().items()):
+            values[f'count {t}'] = n
+        for t, n in sorted(self.dropped.items()):
+            if n:
+                values[f'dropped {t}'] = n
+        level = WARN if dropped or self.write_errors else OK
+        self._diag.set_status('recorder', level,
+                              'recording' if level == OK else 'recording, messages dropped',
+                              **values)
+        self._diag.publish_periodic()
+
+    def close_bag(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._bag.close()
+            self.get_logger().info(f'closed {self.bag_path}: {self._bag.total} messages, '
+                                   f'dropped {sum(self.dropped.values())}')
+        except Exception as exc:  # noqa: BLE001
+            self.get_logger().error(f'closing {self.bag_path} failed: {exc}; '
+                                    f'run quad-bag recover')
+
+    def destroy_node(self) -> None:
+        self.close_bag()
+        super().destroy_node()
+
+
+def _import_type(msgtype: str):
+    import importlib
+    pkg, _, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+def main(args=None) -> None:
+    """Spin until SIGINT/SIGTERM, then close the bag: exit 0 (2 on a refused parameter)."""
+    import sys
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+    stop = StopOnSignal().install()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    code = 0
+    try:
+        node = RecorderNode()
+        executor = SingleThreadedExecutor()  # (EventsExecutor fails on raw subscriptions)
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except ConfigError as exc:
+        print(f'ERROR: {exc}', file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close_bag()  # before the context goes down: the log line still reaches rosout
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001 - shutting down anyway
+                pass
+        rclpy.try_shutdown()
+    sys.exit(code)
+
+
+if __name__ == '__main__':
+    main()
