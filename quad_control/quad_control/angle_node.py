@@ -67,7 +67,7 @@ class AngleControllerNode(LayerNode):
         self.thrust_fresh = Staleness('thrust_cmd', self.cfg['reference_timeout_s'])
         self.saturated_frames = 0
         self.frames = 0
-        self.pub = self.create_publisher(JointState, topics.MOTOR_CMD, qos.COMMAND)
+        self.pub = self.create_publisher(JointState, topics.MOTOR_CMD, qos.SENSOR_PUB)
         self.create_subscription(Imu, topics.IMU, self._on_imu, qos.SENSOR)
         self.create_subscription(QuaternionStamped, topics.ATTITUDE_CMD, self._on_attitude,
                                  qos.COMMAND)

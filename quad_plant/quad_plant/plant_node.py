@@ -151,9 +151,9 @@ class PlantSim(Node):
         self.awaiting_stamp: int | None = None
 
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
-        self.pub_imu = self.create_publisher(Imu, topics.IMU, qos.SENSOR)
-        self.pub_odom = self.create_publisher(Odometry, topics.ODOM, qos.SENSOR)
-        self.pub_rotor = self.create_publisher(JointState, topics.ROTOR_STATE, qos.SENSOR)
+        self.pub_imu = self.create_publisher(Imu, topics.IMU, qos.SENSOR_PUB)
+        self.pub_odom = self.create_publisher(Odometry, topics.ODOM, qos.SENSOR_PUB)
+        self.pub_rotor = self.create_publisher(JointState, topics.ROTOR_STATE, qos.SENSOR_PUB)
         self.create_subscription(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.COMMAND)
         self.diag = DiagnosticsReporter(self)
         self.get_logger().info(
