@@ -20,7 +20,9 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
-
+            'executive=quad_navigation.executive_node:main',
+            'navigation=quad_navigation.navigation_node:main',
+            'looping=quad_navigation.looping_node:main',
         ],
     },
 )

@@ -1,0 +1,224 @@
+"""looping: the six-state open-loop flip (quad_navigation.core.looping.LoopingAutomaton).
+
+Subscribes to ``imu`` (500 Hz) only while enabled: the subscription is created on enable and
+destroyed on disable, because a 500 Hz subscriber costs ~16 % of a core (TOOLCHAIN.md).
+
+Subscribes
+    odom               nav_msgs/Odometry               always: position/yaw for the request, the
+                                                   world vertical speed (extrapolated to each imu
+                                                   frame with the imu's specific force)
+    height/state       std_msgs/String (transient local)  the hovering guard
+    looping/enable     std_msgs/Bool (transient local)  the executive's switch
+    imu                sensor_msgs/Imu                 only while enabled: omega_y, attitude
+Publishes
+    motor_cmd          sensor_msgs/JointState          effort = voltages [V] in LIFT_OFF, SPIN,
+                                                   SPINNING, COUNTER_SPIN; header.stamp = the imu
+                                                   stamp. One torque-free hover-voltage command
+                                                   on entering CONTROL_ACTIVATION (handover)
+    looping/state      std_msgs/String (transient local)  DORMANT, LIFT_OFF, SPIN, SPINNING,
+                                                   COUNTER_SPIN, CONTROL_ACTIVATION, DONE, ABORTED
+                                                   (control activation after an abort),
+                                                   RECOVERED, REFUSED: <reason>
+    /diagnostics       request result, every state change, abort, the loop summary
+Parameters (ros2_ws/config/navigation.yaml)
+    vehicle.preset, flip_rate_rad_s, thrust_max_n, tau1_lag_factor, tau1_s (0 = computed),
+    safe_altitude_m, trigger_climb_rate_m_s, lift_off_timeout_s, rotation_timeout_s,
+    level_tilt_deg, level_rate_rad_s
+
+tau_1 = Omega_flip I_yy / (sqrt(2) D T_max) + lag_factor tau_m (MODEL_SPEC 6.9, the [PROP]
+motor-lag correction), from the vehicle parameters of ``vehicle.preset``.
+"""
+import math
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from nav_msgs.msg import Odometry
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Bool, String
+
+from quad_msgs_tools import qos, topics
+from quad_msgs_tools.convert import motor_cmd_msg, quat_from_msg, stamp_to_ns
+from quad_msgs_tools.diagnostics import DiagnosticsReporter
+from quad_msgs_tools.node_utils import declare_parameters, Param, run_node
+from quad_navigation.core.looping import (LoopEvent, LoopingAutomaton, LoopingConfig,
+                                          LoopState, tau1_with_lag)
+from quad_navigation.node_common import OdomSample, parse_odom, rotation_matrix
+
+PARAMS = [
+    Param('vehicle.preset', 'os4', 'Vehicle set tau_1 is computed from', read_only=True,
+          choices=('os4', 'hummingbird')),
+    Param('flip_rate_rad_s', 4.0 * math.pi, 'Target flip rate Omega_flip [rad/s]', min=1.0,
+          max=50.0),
+    Param('thrust_max_n', 3.95, 'Rotor thrust at U_max climbing at 2.6 m/s [N] (MODEL_SPEC 5)',
+          min=0.1, max=100.0),
+    Param('tau1_lag_factor', 0.5, 'tau_1 motor-lag correction: + factor x tau_m (0 = the '
+          'analytic tau_1)', min=0.0, max=3.0),
+    Param('tau1_s', 0.0, 'Spin / counter-spin time [s] (0 = computed from the vehicle)',
+          min=0.0, max=1.0),
+    Param('safe_altitude_m', 3.0, 'Flips refused below this height [m]', min=0.5, max=50.0),
+    Param('trigger_climb_rate_m_s', 2.6, 'LIFT_OFF ends at this climb rate [m/s]', min=0.5,
+          max=10.0),
+    Param('lift_off_timeout_s', 2.0, 'Abort when LIFT_OFF lasts longer [s]', min=0.1,
+          max=10.0),
+    Param('rotation_timeout_s', 1.5, 'Abort when 2 pi is not reached this long after SPIN '
+          'started [s]', min=0.1, max=10.0),
+    Param('level_tilt_deg', 5.0, 'CONTROL_ACTIVATION ends below this tilt [deg]', min=0.5,
+          max=45.0),
+    Param('level_rate_rad_s', 0.5, '... and below this |omega_y| [rad/s]', min=0.05,
+          max=10.0),
+]
+
+
+class LoopingNode(Node):
+    """Thin wrapper: enable -> request, imu -> update -> motor_cmd, state -> looping/state."""
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__('looping', **node_kwargs)
+        c = self.cfg = declare_parameters(self, PARAMS)
+        from quad_plant.core import params as vehicle_sets
+        from quad_plant.core.trim import hover_trim, propulsion_linearization
+        v = getattr(vehicle_sets, f'{c["vehicle.preset"]}_params')()
+        tau_m = propulsion_linearization(v).motor_time_constant_s
+        self.hover_v = hover_trim(v).voltage_v
+        tau1 = c['tau1_s'] or tau1_with_lag(c['flip_rate_rad_s'], v.inertia_yy_kg_m2,
+                                             v.arm_length_m, c['thrust_max_n'], tau_m,
+                                             lag_factor=c['tau1_lag_factor'])
+        self.loop_cfg = LoopingConfig(
+            u_max_v=v.u_max_v, trigger_climb_rate_m_s=c['trigger_climb_rate_m_s'],
+            tau1_s=tau1, safe_altitude_m=c['safe_altitude_m'],
+            level_tilt_rad=math.radians(c['level_tilt_deg']),
+            level_rate_rad_s=c['level_rate_rad_s'], lift_off_timeout_s=c['lift_off_timeout_s'],
+            rotation_timeout_s=c['rotation_timeout_s'])
+        self.g = v.gravity_m_s2
+        self.automaton = LoopingAutomaton(self.loop_cfg)
+        self.enabled = False
+        self.armed = False            # the request has been made for this enable
+        self.odom: OdomSample | None = None
+        self.height_state = ''
+        self.imu_sub = None
+        self.state = ''
+        self.peak_rate = 0.0
+        self.diag = DiagnosticsReporter(self)
+        self.pub_motor = self.create_publisher(JointState, topics.MOTOR_CMD, qos.COMMAND)
+        self.pub_state = self.create_publisher(String, topics.state_topic('looping'),
+                                               qos.LATCHED)
+        self._set_state('DORMANT')
+        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
+        self.create_subscription(String, topics.state_topic('height'), self._on_height,
+                                 qos.LATCHED)
+        self.create_subscription(Bool, topics.enable_topic('looping'), self._on_enable,
+                                 qos.LATCHED)
+        self.get_logger().info(f'looping ready: tau_1 = {tau1 * 1e3:.1f} ms '
+                               f'(tau_m {tau_m * 1e3:.0f} ms), U_max {v.u_max_v:g} V')
+
+    def now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _set_state(self, state: str) -> None:
+        if state != self.state:
+            self.state = state
+            self.pub_state.publish(String(data=state))
+            self.get_logger().info(f'looping state {state}')
+
+    def _on_odom(self, msg: Odometry) -> None:
+        try:
+            self.odom = parse_odom(msg)
+        except ValueError as exc:
+            self.diag.report(DiagnosticStatus.ERROR, f'odom refused: {exc}', name='odom')
+
+    def _on_height(self, msg: String) -> None:
+        self.height_state = msg.data
+
+    def _on_enable(self, msg: Bool) -> None:
+        on = bool(msg.data)
+        if on == self.enabled:
+            return
+        self.enabled = on
+        if on:
+            self.armed = False
+            self.imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, qos.SENSOR)
+            self.get_logger().info('looping enabled: imu subscribed')
+            return
+        if self.imu_sub is not None:
+            self.destroy_subscription(self.imu_sub)
+            self.imu_sub = None
+        if self.automaton.active:
+            self.diag.report(DiagnosticStatus.WARN, f'disabled during '
+                             f'{self.automaton.state.value}: flip abandoned', name='flip')
+        self.automaton = LoopingAutomaton(self.loop_cfg)
+        self._set_state('DORMANT')
+        self.get_logger().info('looping disabled: imu unsubscribed')
+
+    def _vz(self, t_s: float, q, accel_b) -> float:
+        """World vertical speed at t_s: odom's, extrapolated with the imu specific force."""
+        o = self.odom
+        a_z = float((rotation_matrix(q) @ accel_b)[2]) - self.g
+        dt = min(max(t_s - o.t_s, 0.0), 0.02)
+        return float(o.velocity_m_s[2]) + a_z * dt
+
+    def _on_imu(self, msg: Imu) -> None:
+        if not self.enabled or self.odom is None:
+            return
+        t = stamp_to_ns(msg.header.stamp) * 1e-9
+        try:
+            q = quat_from_msg(msg.orientation)
+        except ValueError as exc:
+            self.diag.report(DiagnosticStatus.ERROR, f'imu refused: {exc}', name='imu')
+            return
+        if not self.armed:
+            self.armed = True
+            res = self.automaton.request(t, self.odom.position_m, self.odom.yaw_rad,
+                                         self.height_state == 'HOVER')
+            if not res.accepted:
+                self.diag.report(DiagnosticStatus.WARN, f'flip refused: {res.reason}',
+                                 name='flip')
+                self.get_logger().warning(f'flip refused: {res.reason}')
+                self._set_state(f'REFUSED: {res.reason}')
+                return
+            self.peak_rate = 0.0
+            self.diag.report(DiagnosticStatus.OK, 'flip started', name='flip', t_s=t,
+                             tau1_s=self.loop_cfg.tau1_s)
+        if not self.automaton.active:
+            return
+        w = msg.angular_velocity
+        a = msg.linear_acceleration
+        accel_b = np.array([a.x, a.y, a.z], dtype=float)
+        vz = self._vz(t, q, accel_b) if np.all(np.isfinite(accel_b)) else \
+            float(self.odom.velocity_m_s[2])
+        self.peak_rate = max(self.peak_rate, abs(float(w.y)))
+        before = self.automaton.state
+        out = self.automaton.update(t, float(self.odom.position_m[2]), vz, float(w.y), q)
+        if out.motor_voltages_v is not None:
+            self.pub_motor.publish(motor_cmd_msg(msg.header.stamp, out.motor_voltages_v))
+        elif before is not LoopState.CONTROL_ACTIVATION and \
+                out.state is LoopState.CONTROL_ACTIVATION:
+            # handover: the plant holds the last command until the angle layer answers --
+            # make it torque-free instead of the counter-spin
+            self.pub_motor.publish(motor_cmd_msg(msg.header.stamp, [self.hover_v] * 4))
+        ev = set(out.events)
+        if LoopEvent.ABORTED in ev:
+            self.diag.report(DiagnosticStatus.ERROR, f'flip aborted in {before.value} '
+                             f'(rotation {math.degrees(out.rotation_rad):.0f} deg)', name='flip')
+        if LoopEvent.LOOP_DONE in ev or LoopEvent.RECOVERED in ev:
+            done = 'DONE' if LoopEvent.LOOP_DONE in ev else 'RECOVERED'
+            self.diag.report(DiagnosticStatus.OK, f'flip {done.lower()}: rotation '
+                             f'{math.degrees(out.rotation_rad):.0f} deg, peak omega_y '
+                             f'{self.peak_rate:.1f} rad/s', name='flip', t_s=t)
+            self._set_state(done)
+            return
+        if out.state is LoopState.CONTROL_ACTIVATION and out.aborted:
+            self._set_state('ABORTED')
+        elif out.state is not before or self.state != out.state.value:
+            self._set_state(out.state.value)
+
+
+NODE_CLASS = LoopingNode
+
+
+def main(args=None) -> int:
+    return run_node(NODE_CLASS, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

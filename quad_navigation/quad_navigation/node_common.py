@@ -1,0 +1,110 @@
+"""Plumbing shared by the executive, navigation and looping nodes (not a node itself).
+
+- ``OdomSample``: the odom message as numpy (world position, world velocity, yaw, quaternion);
+- ``attitude_cmd_msg``: an attitude reference as geometry_msgs/QuaternionStamped;
+- ``Freshness``: an input's age on the node's (sim) clock.
+
+Quaternions are [w, x, y, z] (body FLU -> world ENU); the reorder from geometry_msgs happens in
+quad_msgs_tools.convert, as everywhere else.
+"""
+from dataclasses import dataclass
+import math
+
+from geometry_msgs.msg import QuaternionStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+
+from quad_msgs_tools import topics
+from quad_msgs_tools.convert import (euler_from_quat, quat_from_euler, quat_from_msg,
+                                     quat_to_msg, stamp_to_ns)
+
+
+def rotation_matrix(q_wxyz) -> np.ndarray:
+    """Body -> world rotation matrix (3, 3) of a unit quaternion [w, x, y, z]."""
+    w, x, y, z = (float(v) for v in q_wxyz)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+@dataclass(frozen=True)
+class OdomSample:
+    """One odom message in core units.
+
+    Attributes:
+        t_s: header stamp [s] (sim time).
+        position_m: (3,) world ENU [m].
+        velocity_m_s: (3,) world ENU [m/s] (the body twist rotated to the world).
+        q_wxyz: (4,) attitude, body -> world.
+        yaw_rad: ZYX yaw [rad].
+    """
+
+    t_s: float
+    position_m: np.ndarray
+    velocity_m_s: np.ndarray
+    q_wxyz: np.ndarray
+    yaw_rad: float
+
+
+def parse_odom(msg: Odometry) -> OdomSample:
+    """Validate an odom message and convert it.
+
+    Raises:
+        ValueError: NaN/Inf or an invalid quaternion.
+    """
+    q = quat_from_msg(msg.pose.pose.orientation)
+    p = msg.pose.pose.position
+    v = msg.twist.twist.linear
+    pos = np.array([p.x, p.y, p.z], dtype=float)
+    v_b = np.array([v.x, v.y, v.z], dtype=float)
+    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(v_b))):
+        raise ValueError('odom position or velocity is not finite')
+    return OdomSample(t_s=stamp_to_ns(msg.header.stamp) * 1e-9, position_m=pos,
+                      velocity_m_s=rotation_matrix(q) @ v_b, q_wxyz=q,
+                      yaw_rad=euler_from_quat(q)[2])
+
+
+def attitude_cmd_msg(stamp, roll_rad: float, pitch_rad: float,
+                     yaw_rad: float) -> QuaternionStamped:
+    """An attitude reference (ZYX Euler angles [rad]) on ``attitude_cmd``, frame ``world``."""
+    msg = QuaternionStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = topics.WORLD_FRAME
+    msg.quaternion = quat_to_msg(quat_from_euler(roll_rad, pitch_rad, yaw_rad))
+    return msg
+
+
+def wrap_angle(a: float) -> float:
+    """An angle wrapped to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class Freshness:
+    """The age of one input on the node's clock; says once when it goes stale."""
+
+    def __init__(self, name: str, timeout_s: float) -> None:
+        self.name = name
+        self.timeout_s = float(timeout_s)
+        self.last_s: float | None = None
+        self.stale = False
+
+    def touch(self, now_s: float) -> bool:
+        """Record a fresh sample; True if the input had been stale (a recovery)."""
+        self.last_s = now_s
+        was = self.stale
+        self.stale = False
+        return was
+
+    def fresh(self, now_s: float) -> bool:
+        """A sample came within the timeout."""
+        return self.last_s is not None and now_s - self.last_s <= self.timeout_s
+
+    def check(self, now_s: float) -> bool:
+        """True exactly when the input has just gone stale (it had been seen before)."""
+        if self.last_s is None or self.stale:
+            return False
+        if now_s - self.last_s > self.timeout_s:
+            self.stale = True
+            return True
+        return False

@@ -1,0 +1,586 @@
+"""The full graph as separate processes: plant, three control layers, executive, navigation,
+looping, driven only by operator messages (goal_pose, waypoints) and service calls.
+
+The plant starts on the ground at (0, 0, 0) (not airborne), lockstep, sim time from the plant.
+Stated tolerances (docs/executive.md):
+- take-off: POSITION at 1 m within 0.1 m;
+- goal (1, 1, 3, 90 deg): the sub-states HEIGHT -> XY -> YAW -> DONE appear in that order; xy does
+  not move (< 0.15 m) while HEIGHT is sequenced; yaw does not change (< 3 deg) during XY; the goal
+  is held within 0.1 m and 3 deg;
+- mission (4 waypoints within 2 m at 3 m): planned_path is received before execute_mission; every
+  waypoint is passed within 0.25 m; navigation/state DONE and POSITION afterwards;
+- fly-by-wire (set_mode_fly_by_wire + /joy): half pitch stick flies v_x within 15 % of
+  2 m/s x (0.5 - 0.05) / 0.95 (the P loop settles ~9 % low against body drag), throttle is ignored
+  while the sticks move, a release brakes and ends in POSITION:HOLD, held within 0.15 m;
+- flip at >= 4 m: SPIN, SPINNING, COUNTER_SPIN and DONE reported, >= 330 deg of rotation, back in
+  POSITION:DONE within 0.2 m of the pre-flip position;
+- land and failsafe: LANDED with z < 0.05 m;
+- refusals (flip at 1 m, execute_mission with no plan, invalid goals, requests on the ground)
+  answer success=false with a reason and leave the mode unchanged.
+"""
+import math
+import signal
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, QuaternionStamped, TwistStamped, WrenchStamped
+from nav_msgs.msg import Odometry, Path
+import pytest
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState, Joy
+from std_msgs.msg import Bool, String
+from std_srvs.srv import Trigger
+
+from quad_msgs_tools import qos
+from quad_msgs_tools.convert import euler_from_quat, ns_to_stamp, pose_msg, quat_from_msg, \
+    quat_to_msg, stamp_to_ns
+from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, RosProbe, node_argv
+
+RTF = 2.0
+NAV_NODES = ('executive', 'navigation', 'looping')
+
+
+def _start(name, module, node_logs, ros_env, files, **params):
+    argv = node_argv(module, params_files=[CONFIG_DIR / f for f in files], params=params,
+                     use_sim_time=(module != 'quad_plant.plant_node'))
+    return NodeProcess(argv, node_logs / f'{name}.log', env=ros_env).start()
+
+
+@pytest.fixture
+def full_graph(node_logs, ros_env):
+    procs = []
+
+    def start():
+        procs.append(_start('plant', 'quad_plant.plant_node', node_logs, ros_env,
+                            ['plant.yaml'], **{'initial.position_m': [0.0, 0.0, 0.0],
+                                               'lockstep': True, 'real_time_factor': RTF}))
+        for layer in ('angle', 'height', 'position'):
+            procs.append(_start(layer, f'quad_control.{layer}_node', node_logs, ros_env,
+                                ['control.yaml']))
+        for name in NAV_NODES:
+            procs.append(_start(name, f'quad_navigation.{name}_node', node_logs, ros_env,
+                                ['navigation.yaml']))
+        return procs
+    yield start
+    codes = [p.stop(signal.SIGINT) for p in procs]
+    assert all(c == 0 for c in codes), [(p.argv[2], c, p.output()[-2000:])
+                                        for p, c in zip(procs, codes)]
+
+
+class Operator:
+    """The test's operator: publishes goals and missions, calls services, watches the graph."""
+
+    def __init__(self, probe: RosProbe, procs) -> None:
+        self.probe = probe
+        self.procs = procs
+        n = probe.node
+        self.odom = None
+        self.track = []     # (t_s, x, y, z, yaw, mode label)
+        self.modes = []     # (t_s, label)
+        self.loop_states = []
+        self.nav_states = []
+        self.plans = []
+        self.angle_enable = probe.collect(Bool, '/quad/angle/enable', qos.LATCHED)
+        self.diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+        n.create_subscription(Odometry, '/quad/odom', self._on_odom, qos.SENSOR)
+        n.create_subscription(String, '/quad/mode', self._on_mode, qos.LATCHED)
+        n.create_subscription(String, '/quad/looping/state',
+                              lambda m: self.loop_states.append(m.data), qos.LATCHED)
+        n.create_subscription(String, '/quad/navigation/state',
+                              lambda m: self.nav_states.append(m.data), qos.LATCHED)
+        n.create_subscription(Path, '/quad/planned_path', self.plans.append, qos.LATCHED)
+        self.pub_goal = n.create_publisher(PoseStamped, '/quad/goal_pose', qos.COMMAND)
+        self.pub_wp = n.create_publisher(Path, '/quad/waypoints', qos.COMMAND)
+        self.pub_joy = n.create_publisher(Joy, '/joy', qos.COMMAND)
+        self.clients = {}
+
+    def logs(self) -> str:
+        return '\n'.join(f'--- {p.log_path.name}\n{p.output()[-1500:]}' for p in self.procs)
+
+    def _on_odom(self, msg: Odometry) -> None:
+        p = msg.pose.pose.position
+        yaw = euler_from_quat(quat_from_msg(msg.pose.pose.orientation))[2]
+        self.odom = msg
+        self.track.append((stamp_to_ns(msg.header.stamp) * 1e-9, p.x, p.y, p.z, yaw,
+                           self.mode))
+
+    def _on_mode(self, msg: String) -> None:
+        self.modes.append((self.t, msg.data))
+
+    @property
+    def t(self) -> float:
+        return self.track[-1][0] if self.track else 0.0
+
+    @property
+    def mode(self) -> str:
+        return self.modes[-1][1] if self.modes else ''
+
+    @property
+    def pos(self):
+        return self.track[-1][1:5]
+
+    def wait(self, pred, timeout_sec: float, what: str) -> None:
+        assert self.probe.spin_until(pred, timeout_sec), \
+            f'timed out waiting for {what}; mode {self.mode}, ' \
+            f'pos {self.pos if self.track else None}' \
+            f'\nmodes {[m for _, m in self.modes]}\n{self.logs()}'
+
+    def wait_mode(self, label: str, timeout_sec: float) -> None:
+        self.wait(lambda: self.mode == label, timeout_sec, f'mode {label}')
+
+    def wait_sim(self, duration_s: float, timeout_sec: float) -> None:
+        t_end = self.t + duration_s
+        self.wait(lambda: self.t >= t_end, timeout_sec, f'{duration_s} s of sim time')
+
+    def call(self, service: str, timeout_sec: float = 30.0):
+        if service not in self.clients:
+            self.clients[service] = self.probe.node.create_client(Trigger, f'/quad/{service}')
+        cli = self.clients[service]
+        self.wait(cli.service_is_ready, timeout_sec, f'service {service}')
+        fut = cli.call_async(Trigger.Request())
+        self.wait(fut.done, timeout_sec, f'answer of {service}')
+        return fut.result()
+
+    def refused(self, service: str, *words: str) -> str:
+        before = self.mode
+        res = self.call(service)
+        assert not res.success, (service, res.message)
+        for w in words:
+            assert w in res.message, (service, res.message)
+        self.probe.spin_for(0.3)
+        assert self.mode == before, (service, before, self.mode)
+        return res.message
+
+    def goal(self, x, y, z, yaw, frame='world') -> None:
+        self.pub_goal.publish(pose_msg(self.odom.header.stamp, frame, x, y, z, yaw))
+
+    def mission(self, points, z) -> None:
+        path = Path()
+        path.header.frame_id = 'world'
+        path.header.stamp = self.odom.header.stamp
+        path.poses = [pose_msg(path.header.stamp, 'world', x, y, z, 0.0) for x, y in points]
+        self.pub_wp.publish(path)
+
+    def joy(self, axes, duration_s: float, timeout_sec: float = 60.0) -> None:
+        """Publish the sticks every 0.02 s of sim time for duration_s."""
+        t_end = self.t + duration_s
+        last = -1.0
+        deadline = time.monotonic() + timeout_sec
+        while self.t < t_end:
+            assert time.monotonic() < deadline, f'joy: sim time stuck at {self.t}'
+            if self.t - last >= 0.02:
+                last = self.t
+                self.pub_joy.publish(Joy(header=self.odom.header, axes=list(axes),
+                                         buttons=[0, 0, 0, 0]))
+            self.probe.executor.spin_once(timeout_sec=0.005)
+
+    def diag_messages(self, word: str) -> list[str]:
+        return [s.message for a in self.diags for s in a.status if word in s.message]
+
+
+def _boot(full_graph, probe) -> Operator:
+    procs = full_graph()
+    op = Operator(probe, procs)
+    op.wait(lambda: op.track and op.mode == 'LANDED', 90.0, 'the graph (odom and LANDED)')
+    assert op.probe.wait_for_subscribers(op.pub_goal, 30.0)
+    assert op.probe.wait_for_subscribers(op.pub_wp, 30.0)
+    # the control layers derive their gains at start (seconds, more on a cache miss): wait
+    # until they are in the graph (height + position + navigation on position_ref, angle on imu)
+    n = op.probe.node
+    op.wait(lambda: n.count_subscribers('/quad/position_ref') >= 3
+            and n.count_subscribers('/quad/imu') >= 1
+            and n.count_subscribers('/quad/height/enable') >= 1, 120.0, 'the control layers')
+    return op
+
+
+def _takeoff(op: Operator) -> None:
+    op.wait(lambda: op.call('takeoff').success or op.probe.spin_until(lambda: False, 1.0), 60.0,
+            'take-off accepted')
+    op.wait_mode('POSITION:HOLD', 60.0)
+    x, y, z, _ = op.pos
+    assert abs(z - 1.0) < 0.1 and math.hypot(x, y) < 0.15, op.pos
+
+
+def _segment(op: Operator, label: str, t0: float) -> list:
+    return [r for r in op.track if r[0] >= t0 and r[5] == label]
+
+
+def test_goal_mission_land_and_refusals(full_graph):
+    t_wall = time.monotonic()
+    with RosProbe('nav_probe') as probe:
+        op = _boot(full_graph, probe)
+        # on the ground: only take-off (and failsafe) make sense
+        op.refused('flip', 'not allowed in LANDED')
+        op.refused('execute_mission', 'not allowed in LANDED')
+        op.refused('land', 'not allowed in LANDED')
+        _takeoff(op)
+
+        # refusals in the air leave POSITION:HOLD
+        op.refused('flip', 'safe altitude')
+        op.refused('execute_mission', 'no planned mission')
+        n_refused = len(op.diag_messages('goal_pose refused'))
+        op.goal(math.nan, 0.0, 2.0, 0.0)
+        op.goal(50.0, 0.0, 2.0, 0.0)
+        op.goal(0.0, 0.0, 2.0, 0.0, frame='base_link')
+        op.wait(lambda: len(op.diag_messages('goal_pose refused')) >= n_refused + 3, 20.0,
+                'three goal refusals')
+        msgs = op.diag_messages('goal_pose refused')
+        assert any('NaN' in m for m in msgs) and any('envelope' in m for m in msgs) and \
+            any('frame_id' in m for m in msgs), msgs
+        op.probe.spin_for(0.5)
+        assert op.mode == 'POSITION:HOLD'
+
+        # goal: z first, then xy with yaw held, then yaw
+        t_goal = op.t
+        op.goal(1.0, 1.0, 3.0, math.radians(90.0))
+        op.wait_mode('POSITION:DONE', 120.0)
+        op.wait_sim(2.0, 30.0)
+        x, y, z, yaw = op.pos
+        assert math.hypot(x - 1.0, y - 1.0) < 0.1 and abs(z - 3.0) < 0.1, op.pos
+        assert abs(math.degrees(yaw) - 90.0) < 3.0, math.degrees(yaw)
+        seq = [m for t, m in op.modes if t >= t_goal - 0.1 and m.startswith('POSITION:')]
+        order = [s for s in ('POSITION:HEIGHT', 'POSITION:XY', 'POSITION:YAW',
+                             'POSITION:DONE')]
+        idx = [seq.index(s) for s in order]
+        assert idx == sorted(idx), seq
+        height = _segment(op, 'POSITION:HEIGHT', t_goal)
+        assert height and max(math.hypot(r[1], r[2]) for r in height) < 0.15
+        xy = _segment(op, 'POSITION:XY', t_goal)
+        assert xy and max(abs(r[4]) for r in xy) < math.radians(3.0)
+
+        # a short mission at 3 m: planned before it is flown
+        points = [(3.0, 1.0), (3.0, 3.0), (1.0, 3.0), (1.0, 1.5)]
+        n_plans = len(op.plans)
+        op.mission(points, 3.0)
+        op.wait(lambda: len(op.plans) > n_plans and op.nav_states[-1:] == ['PLANNED'], 20.0,
+                'planned_path and PLANNED')
+        plan = op.plans[-1]
+        assert len(plan.poses) > 10
+        end = plan.poses[-1].pose.position
+        assert math.hypot(end.x - 1.0, end.y - 1.5) < 1e-6
+        t_mission = op.t
+        res = op.call('execute_mission')
+        assert res.success, res.message
+        op.wait(lambda: op.mode == 'TRAJECTORY', 10.0, 'TRAJECTORY')
+        op.wait(lambda: 'DONE' in op.nav_states and op.mode.startswith('POSITION'), 150.0,
+                'mission DONE')
+        flown = [r for r in op.track if r[0] >= t_mission]
+        reach = [min(math.hypot(r[1] - px, r[2] - py) for r in flown) for px, py in points]
+        print(f'mission: waypoint reach {[round(d, 3) for d in reach]} m, '
+              f'{len(plan.poses)} planned poses')
+        assert max(reach) < 0.25, reach
+        assert max(abs(r[3] - 3.0) for r in flown) < 0.2
+        op.refused('execute_mission', 'no planned mission')   # the plan was consumed
+
+        # land
+        res = op.call('land')
+        assert res.success, res.message
+        op.wait_mode('LANDED', 90.0)
+        assert op.pos[2] < 0.05, op.pos
+        op.wait(lambda: not op.angle_enable[-1].data, 5.0, 'layers off after landing')
+        transitions = op.diag_messages('transition ')
+        assert any('LANDING -> LANDED' in m for m in transitions), transitions
+    print(f'goal/mission/land test: {time.monotonic() - t_wall:.0f} s wall, '
+          f'{op.t:.0f} s sim')
+
+
+def test_flip_then_failsafe(full_graph):
+    t_wall = time.monotonic()
+    with RosProbe('flip_probe') as probe:
+        op = _boot(full_graph, probe)
+        _takeoff(op)
+        assert op.probe.wait_for_subscribers(op.pub_joy, 30.0)
+
+        # fly-by-wire: half pitch stick -> v_x = 2 m/s x (0.5 - db) / (1 - db); throttle is
+        # ignored while the sticks move; release -> brake -> hold the position (POSITION:HOLD)
+        res = op.call('set_mode_fly_by_wire')
+        assert res.success, res.message
+        op.wait_mode('FLY_BY_WIRE:HOLD', 10.0)
+        op.joy([0.0, 0.5, 0.0, 0.0], 4.0)
+        assert op.mode == 'FLY_BY_WIRE:ACTIVE', op.mode
+        recent = [r for r in op.track if r[0] >= op.t - 1.0]
+        vx = (recent[-1][1] - recent[0][1]) / (recent[-1][0] - recent[0][0])
+        vy = (recent[-1][2] - recent[0][2]) / (recent[-1][0] - recent[0][0])
+        v_expected = 2.0 * (0.5 - 0.05) / 0.95
+        print(f'fly-by-wire: v_x {vx:.3f} m/s (expected {v_expected:.3f}), v_y {vy:.3f}')
+        # P-only loop against body drag: ~9 % below the reference in steady state (docs)
+        assert abs(vx - v_expected) < 0.15 * v_expected and abs(vy) < 0.1, (vx, vy)
+        z_before = op.pos[2]
+        op.joy([0.0, 0.5, 0.0, 1.0], 1.0)       # throttle while moving: ignored
+        assert abs(op.pos[2] - z_before) < 0.1, (z_before, op.pos)
+        op.joy([0.0, 0.0, 0.0, 0.0], 0.5)
+        op.wait_mode('POSITION:HOLD', 30.0)
+        hold = op.pos
+        op.wait_sim(2.0, 30.0)
+        assert math.dist(op.pos[:3], hold[:3]) < 0.15, (hold, op.pos)
+        assert any(m == 'FLY_BY_WIRE:BRAKING' for _, m in op.modes)
+
+        op.goal(0.0, 0.0, 4.2, 0.0)
+        op.wait_mode('POSITION:DONE', 90.0)
+        op.wait_sim(2.0, 30.0)
+        pre = op.pos
+        n_loop = len(op.loop_states)
+        res = op.call('flip')
+        assert res.success, res.message
+        op.wait(lambda: op.mode.startswith('LOOPING'), 10.0, 'LOOPING')
+        op.wait(lambda: op.mode.startswith('POSITION'), 60.0, 'back in POSITION')
+        states = op.loop_states[n_loop:]
+        for s in ('SPIN', 'SPINNING', 'COUNTER_SPIN', 'DONE'):
+            assert s in states, states
+        done = op.diag_messages('flip done')
+        assert done, op.diag_messages('flip')
+        rot = float(done[-1].split('rotation ')[1].split(' deg')[0])
+        assert rot >= 330.0, done[-1]
+        t_flip = min(t for t, m in op.modes if m.startswith('LOOPING'))
+        op.wait_mode('POSITION:DONE', 60.0)
+        t_back = op.t
+        op.wait_sim(2.0, 30.0)
+        x, y, z, _ = op.pos
+        flip_track = [r for r in op.track if r[5].startswith('LOOPING')]
+        print(f'flip: {done[-1]}; z min {min(r[3] for r in flip_track):.2f} m during the '
+              f'loop (pre-flip z {pre[2]:.2f}); POSITION:DONE {t_back - t_flip:.1f} s after '
+              f'the request; final error {math.dist((x, y, z), pre[:3]):.3f} m')
+        assert math.dist((x, y, z), pre[:3]) < 0.2, (op.pos, pre)
+        assert min(r[3] for r in flip_track) > 1.0   # no ground contact
+
+        # failsafe from POSITION: a controlled descent to the ground
+        res = op.call('failsafe')
+        assert res.success, res.message
+        op.wait(lambda: op.mode.startswith('FAILSAFE'), 10.0, 'FAILSAFE')
+        assert op.mode == 'FAILSAFE:DESCENT'
+        op.wait_mode('LANDED', 120.0)
+        assert op.pos[2] < 0.05, op.pos
+        fs = [r for r in op.track if r[5].startswith('FAILSAFE')]
+        assert max(math.hypot(r[1] - x, r[2] - y) for r in fs) < 0.5
+    print(f'flip/failsafe test: {time.monotonic() - t_wall:.0f} s wall, {op.t:.0f} s sim')
+
+
+def test_stale_odom_gives_last_resort_failsafe(node_logs, ros_env):
+    """The executive alone: the probe owns /clock and odom, then stops odom."""
+    exe = _start('executive', 'quad_navigation.executive_node', node_logs, ros_env,
+                 ['navigation.yaml'])
+    try:
+        with RosProbe('stale_probe') as probe:
+            modes = probe.collect(String, '/quad/mode', qos.LATCHED)
+            thrust = probe.collect(WrenchStamped, '/quad/thrust_cmd', qos.COMMAND)
+            att = probe.collect(QuaternionStamped, '/quad/attitude_cmd', qos.COMMAND)
+            diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+            clock = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)
+            odom = probe.node.create_publisher(Odometry, '/quad/odom', qos.SENSOR)
+            cli = probe.node.create_client(Trigger, '/quad/takeoff')
+            # stand-ins for the control layers the take-off guard looks for
+            for layer in ('angle', 'height', 'position'):
+                probe.collect(Bool, f'/quad/{layer}/enable', qos.LATCHED)
+            hs = probe.node.create_publisher(String, '/quad/height/state', qos.LATCHED)
+            hs.publish(String(data='IDLE'))
+            assert probe.wait_for_subscribers(odom, 60.0), exe.output()
+            assert probe.wait_for_subscribers(clock, 10.0)
+            t_ns = [1_000_000_000]
+
+            def run(seconds, with_odom):
+                for _ in range(int(seconds / 0.01)):
+                    t_ns[0] += 10_000_000
+                    clock.publish(Clock(clock=ns_to_stamp(t_ns[0])))
+                    if with_odom:
+                        m = Odometry()
+                        m.header.stamp = ns_to_stamp(t_ns[0])
+                        m.pose.pose.position.z = 2.0
+                        m.pose.pose.orientation = quat_to_msg((1.0, 0.0, 0.0, 0.0))
+                        odom.publish(m)
+                    probe.spin_for(0.005)
+            run(0.5, True)
+            assert probe.spin_until(lambda: modes and modes[-1].data == 'LANDED', 10.0)
+            assert probe.spin_until(cli.service_is_ready, 20.0)
+            fut = cli.call_async(Trigger.Request())
+            while not fut.done():
+                run(0.05, True)
+            assert fut.result().success, fut.result().message
+            run(0.3, True)
+            assert modes[-1].data == 'TAKE_OFF', [m.data for m in modes]
+            assert not thrust
+            run(0.6, False)
+            assert probe.spin_until(lambda: modes[-1].data == 'FAILSAFE:LAST_RESORT', 5.0), \
+                [m.data for m in modes]
+            run(0.3, False)
+            assert thrust and att
+            assert abs(thrust[-1].wrench.force.z - 0.9 * 0.53 * 9.806) < 1e-3
+            r, p, _ = euler_from_quat(quat_from_msg(att[-1].quaternion))
+            assert abs(r) < 1e-9 and abs(p) < 1e-9
+            assert any('publisher of last resort' in s.message for a in diags
+                       for s in a.status)
+    finally:
+        code = exe.stop()
+    assert code == 0, exe.output()
+
+
+class FakeVehicle:
+    """The probe as the plant: /clock, odom (100 Hz) and optionally imu (500 Hz)."""
+
+    def __init__(self, probe: RosProbe) -> None:
+        self.probe = probe
+        n = probe.node
+        self.clock = n.create_publisher(Clock, '/clock', qos.CLOCK)
+        self.odom = n.create_publisher(Odometry, '/quad/odom', qos.SENSOR)
+        self.imu = n.create_publisher(Imu, '/quad/imu', qos.SENSOR)
+        self.t_ns = 1_000_000_000
+        self.position = [0.0, 0.0, 2.0]
+        self.vz = 0.0
+        self.imu_stamps = []
+
+    def run(self, seconds: float, imu: bool = False) -> None:
+        for k in range(int(round(seconds / 0.002))):
+            self.t_ns += 2_000_000
+            stamp = ns_to_stamp(self.t_ns)
+            self.clock.publish(Clock(clock=stamp))
+            if imu:
+                m = Imu()
+                m.header.stamp = stamp
+                m.orientation = quat_to_msg((1.0, 0.0, 0.0, 0.0))
+                m.linear_acceleration.z = 9.806
+                self.imu.publish(m)
+                self.imu_stamps.append(self.t_ns)
+            if (self.t_ns // 2_000_000) % 5 == 0:
+                o = Odometry()
+                o.header.stamp = stamp
+                o.pose.pose.position.x, o.pose.pose.position.y, o.pose.pose.position.z = \
+                    self.position
+                o.pose.pose.orientation = quat_to_msg((1.0, 0.0, 0.0, 0.0))
+                o.twist.twist.linear.z = self.vz
+                self.odom.publish(o)
+            self.probe.spin_for(0.001)
+
+
+def test_navigation_node_plans_refuses_and_is_silent_when_disabled(node_logs, ros_env):
+    nav = _start('navigation', 'quad_navigation.navigation_node', node_logs, ros_env,
+                 ['navigation.yaml'])
+    try:
+        with RosProbe('nav_node_probe') as probe:
+            veh = FakeVehicle(probe)
+            n = probe.node
+            att = probe.collect(QuaternionStamped, '/quad/attitude_cmd', qos.COMMAND)
+            plans = probe.collect(Path, '/quad/planned_path', qos.LATCHED)
+            states = probe.collect(String, '/quad/navigation/state', qos.LATCHED)
+            diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+            wp = n.create_publisher(Path, '/quad/waypoints', qos.COMMAND)
+            mode = n.create_publisher(String, '/quad/mode', qos.LATCHED)
+            enable = n.create_publisher(Bool, '/quad/navigation/enable', qos.LATCHED)
+            vel = n.create_publisher(TwistStamped, '/quad/velocity_ref', qos.COMMAND)
+            assert probe.wait_for_subscribers(wp, 60.0), nav.output()
+            assert probe.wait_for_subscribers(veh.odom, 20.0)
+            assert probe.spin_until(lambda: states and states[-1].data == 'IDLE', 20.0)
+            veh.run(0.2)
+
+            def path(points, frame='world'):
+                m = Path()
+                m.header.frame_id = frame
+                m.poses = [pose_msg(m.header.stamp, 'world', x, y, 2.0, 0.0) for x, y in points]
+                return m
+            refusals = lambda: [s.message for a in diags for s in a.status  # noqa: E731
+                                if 'waypoints refused' in s.message]
+            wp.publish(path([(1.0, math.nan)]))
+            wp.publish(path([(0.1 * i, 0.0) for i in range(1, 61)]))
+            wp.publish(path([(1.0, 1.0)], frame='base_link'))
+            wp.publish(path([(20.0, 0.0)]))
+            assert probe.spin_until(lambda: len(refusals()) >= 4, 20.0), refusals()
+            r = refusals()
+            assert any('NaN' in m for m in r) and any('max_points' in m for m in r) and \
+                any('frame_id' in m for m in r) and any('outside' in m for m in r), r
+            assert states[-1].data == 'REFUSED' and not plans
+            wp.publish(path([(2.0, 0.0), (2.0, 2.0)]))
+            assert probe.spin_until(lambda: plans and states[-1].data == 'PLANNED', 20.0)
+            first, last = plans[-1].poses[0].pose.position, plans[-1].poses[-1].pose.position
+            assert math.hypot(first.x, first.y) < 1e-9      # current position prepended
+            assert math.hypot(last.x - 2.0, last.y - 2.0) < 1e-9 and abs(last.z - 2.0) < 1e-9
+            # a mode alone, or an enable alone, gives no attitude_cmd
+            mode.publish(String(data='TRAJECTORY'))
+            veh.run(0.3)
+            assert not att
+            mode.publish(String(data='POSITION:DONE'))
+            enable.publish(Bool(data=True))
+            veh.run(0.3)
+            assert not att
+            mode.publish(String(data='TRAJECTORY'))
+            veh.run(0.5)
+            assert len(att) > 20 and states[-1].data == 'TRACKING', (len(att), states[-1])
+            for m in att:
+                r_, p_, _ = euler_from_quat(quat_from_msg(m.quaternion))
+                assert abs(r_) <= math.radians(8.0) + 1e-9 and abs(p_) <= math.radians(8.0) + 1e-9
+            # leaving TRAJECTORY cancels the mission
+            mode.publish(String(data='POSITION:HOLD'))
+            veh.run(0.2)
+            assert states[-1].data == 'IDLE'
+            k = len(att)
+            veh.run(0.3)
+            assert len(att) == k
+            # fly-by-wire velocity loop: pitch = K_v (v_ref - v), clamped at 8 deg
+            mode.publish(String(data='FLY_BY_WIRE:ACTIVE'))
+            tw = TwistStamped()
+            tw.twist.linear.x = 0.5
+            veh.run(0.1)
+            for _ in range(10):
+                tw.header.stamp = ns_to_stamp(veh.t_ns)
+                vel.publish(tw)
+                veh.run(0.02)
+            _, pitch, _ = euler_from_quat(quat_from_msg(att[-1].quaternion))
+            assert abs(pitch - 0.15 * 0.5) < 1e-6, pitch
+            enable.publish(Bool(data=False))
+            veh.run(0.2)
+            k = len(att)
+            veh.run(0.3)
+            assert len(att) == k
+    finally:
+        code = nav.stop()
+    assert code == 0, nav.output()
+
+
+def test_looping_node_guards_and_imu_subscription(node_logs, ros_env):
+    loop = _start('looping', 'quad_navigation.looping_node', node_logs, ros_env,
+                  ['navigation.yaml'])
+    try:
+        with RosProbe('loop_node_probe') as probe:
+            veh = FakeVehicle(probe)
+            n = probe.node
+            motor = probe.collect(JointState, '/quad/motor_cmd', qos.COMMAND)
+            states = probe.collect(String, '/quad/looping/state', qos.LATCHED)
+            enable = n.create_publisher(Bool, '/quad/looping/enable', qos.LATCHED)
+            hs = n.create_publisher(String, '/quad/height/state', qos.LATCHED)
+            assert probe.wait_for_subscribers(enable, 60.0), loop.output()
+            assert probe.wait_for_subscribers(veh.odom, 20.0)
+            assert probe.spin_until(lambda: states and states[-1].data == 'DORMANT', 20.0)
+            hs.publish(String(data='HOVER'))
+            veh.run(0.1)
+            assert n.count_subscribers('/quad/imu') == 0
+            # low altitude: refused with the reason, no motor command
+            enable.publish(Bool(data=True))
+            assert probe.spin_until(lambda: n.count_subscribers('/quad/imu') == 1, 20.0)
+            veh.run(0.1, imu=True)
+            assert probe.spin_until(lambda: states[-1].data.startswith('REFUSED'), 5.0)
+            assert 'safe altitude' in states[-1].data and not motor, states[-1].data
+            enable.publish(Bool(data=False))
+            assert probe.spin_until(lambda: n.count_subscribers('/quad/imu') == 0, 20.0)
+            assert probe.spin_until(lambda: states[-1].data == 'DORMANT', 5.0)
+            # at 5 m hovering: LIFT_OFF at U_max, stamped with the imu frame; SPIN at 2.6 m/s
+            veh.position = [0.0, 0.0, 5.0]
+            veh.run(0.1)
+            enable.publish(Bool(data=True))
+            assert probe.spin_until(lambda: n.count_subscribers('/quad/imu') == 1, 20.0)
+            veh.run(0.1, imu=True)
+            assert probe.spin_until(lambda: motor and states[-1].data == 'LIFT_OFF', 5.0), \
+                [s.data for s in states]
+            assert list(motor[-1].effort) == [12.0] * 4
+            assert stamp_to_ns(motor[-1].header.stamp) in veh.imu_stamps
+            veh.vz = 3.0
+            veh.run(0.03, imu=True)
+            assert probe.spin_until(lambda: states[-1].data in ('SPIN', 'SPINNING'), 5.0)
+            assert [s.data for s in states].count('SPIN') == 1
+            assert any(list(m.effort) == [0.0, 0.0, 12.0, 12.0] for m in motor)
+            # disabled mid-flip: silence at once, DORMANT, imu unsubscribed
+            enable.publish(Bool(data=False))
+            assert probe.spin_until(lambda: states[-1].data == 'DORMANT', 5.0)
+            k = len(motor)
+            veh.run(0.1, imu=True)
+            assert len(motor) == k
+            assert probe.spin_until(lambda: n.count_subscribers('/quad/imu') == 0, 20.0)
+    finally:
+        code = loop.stop()
+    assert code == 0, loop.output()
