@@ -12,7 +12,7 @@ import sys
 
 import yaml
 
-from quad_msgs_tools.node_utils import ConfigError
+from quad_msgs_tools.node_utils import STOP, ConfigError, spin_until_stopped
 
 
 def _cli_args(namespace: str, spec: dict) -> list[str]:
@@ -36,7 +36,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--node', nargs=3, action='append', default=[],
                     metavar=('MODULE', 'NAME', 'SPEC'))
     args = ap.parse_args(argv)
-    rclpy.init(args=None)
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
+    STOP.install()
     nodes = []
     code = 0
     try:
@@ -50,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         if driver is not None:
             driver.run(executor)
         else:
-            executor.spin()
+            spin_until_stopped(executor)
     except ConfigError as exc:
         print(f'ERROR: {exc}', file=sys.stderr)
         code = 2

@@ -7,7 +7,9 @@ through ``run_node`` so SIGINT and SIGTERM both end the process with exit code 0
 from dataclasses import dataclass
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from typing import Any, Callable, Sequence
 
@@ -16,6 +18,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 
 class ConfigError(ValueError):
@@ -98,6 +101,47 @@ def _check(p: Param, value: Any) -> str:
     return ''
 
 
+class StopOnSignal:
+    """Sets ``event`` on SIGINT or SIGTERM; ``signum`` tells which one arrived.
+
+    With rclpy's own signal handlers a stop was occasionally lost under load (1 in ~25 stops
+    left a node spinning until a second signal), or surfaced as an RCLError from a context shut
+    down under a callback. Nodes therefore init rclpy with ``SignalHandlerOptions.NO`` and spin
+    in short ``spin_once`` slices that check this event: a stop takes at most ~0.1 s, and the
+    node is destroyed and rclpy shut down in order.
+    """
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self.signum: int | None = None
+
+    def install(self) -> 'StopOnSignal':
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, self._handler)
+        return self
+
+    def _handler(self, signum, _frame) -> None:
+        self.signum = signum
+        self.event.set()
+
+    def is_set(self) -> bool:
+        return self.event.is_set()
+
+
+STOP = StopOnSignal()
+
+
+def stop_requested() -> bool:
+    """True once this process got SIGINT or SIGTERM (after ``run_node`` installed the handler)."""
+    return STOP.is_set()
+
+
+def spin_until_stopped(executor, slice_sec: float = 0.1) -> None:
+    """Spin ``executor`` in short slices until SIGINT/SIGTERM."""
+    while not STOP.is_set():
+        executor.spin_once(timeout_sec=slice_sec)
+
+
 def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
              spin: Callable[[Node, Any], None] | None = None) -> int:
     """Jazzy main idiom: init, spin, exit 0 on SIGINT/SIGTERM, exit 2 on a refused parameter.
@@ -106,7 +150,8 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
     (the plant paces its integration and serves callbacks in between).
     Set ``QUAD_EXECUTOR=events`` to spin with rclpy's experimental EventsExecutor.
     """
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    STOP.install()
     node = None
     code = 0
     try:
@@ -118,7 +163,7 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
             executor = SingleThreadedExecutor()
         executor.add_node(node)
         if spin is None:
-            executor.spin()
+            spin_until_stopped(executor)
         else:
             spin(node, executor)
     except ConfigError as exc:

@@ -23,7 +23,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import euler_from_quat, motor_cmd_msg, stamp_to_ns
-from quad_msgs_tools.node_utils import Param, declare_parameters, run_node
+from quad_msgs_tools.node_utils import Param, declare_parameters, run_node, spin_until_stopped
 
 
 class Done(Exception):
@@ -89,7 +89,7 @@ NODE_CLASS = OpenLoopDemo
 def main(args=None) -> int:
     def spin(node, executor):
         try:
-            executor.spin()
+            spin_until_stopped(executor)
         except Done:
             pass
     return run_node(OpenLoopDemo, args, spin=spin)

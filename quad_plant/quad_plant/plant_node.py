@@ -46,7 +46,8 @@ from sensor_msgs.msg import Imu, JointState
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import ns_to_stamp, parse_motor_cmd, quat_to_msg, stamp_to_ns
 from quad_msgs_tools.diagnostics import DiagnosticsReporter
-from quad_msgs_tools.node_utils import ConfigError, Param, declare_parameters, run_node
+from quad_msgs_tools.node_utils import (ConfigError, Param, declare_parameters, run_node,
+                                        stop_requested)
 from quad_plant.core import state as st
 from quad_plant.core.params import Effects, VehicleParams, hummingbird_params, os4_params
 from quad_plant.core.plant import Plant
@@ -219,7 +220,7 @@ class PlantSim(Node):
         if self.cfg['wait_for_first_command']:
             self._wait_for_first_command(executor)
         wall0 = time.monotonic()
-        while True:
+        while not stop_requested():
             for _ in range(self.steps_per_imu):
                 self._check_timeout()
                 self.x = self.plant.step(self.x, self.voltages, self.dt_s)
@@ -245,7 +246,7 @@ class PlantSim(Node):
             while True:
                 now = time.monotonic()
                 waiting = self.awaiting_stamp is not None and now < lock_deadline
-                if now >= deadline and not waiting:
+                if (now >= deadline and not waiting) or stop_requested():
                     break
                 timeout = max(0.0, (lock_deadline if waiting else deadline) - now)
                 executor.spin_once(timeout_sec=min(timeout, 0.05))
@@ -256,7 +257,8 @@ class PlantSim(Node):
         self.get_logger().info('holding sim time at 0 until the first motor_cmd')
         deadline = time.monotonic() + float(self.cfg['wait_for_first_command_timeout_s'])
         next_pub = 0.0
-        while self.counts['commands'] == 0 and time.monotonic() < deadline:
+        while self.counts['commands'] == 0 and time.monotonic() < deadline \
+                and not stop_requested():
             if time.monotonic() >= next_pub:
                 self._publish_clock()
                 self._publish_imu()

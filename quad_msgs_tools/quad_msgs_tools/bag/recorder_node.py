@@ -34,7 +34,7 @@ use_sim_time:=true). Under sim time, messages received before the first /clock a
 10000) and written with the first valid clock time.
 
 SIGINT and SIGTERM close the bag cleanly (metadata.yaml written, journal removed), exit code 0
-(Python signal handlers, see bag/signals.py; exit 2 on a refused parameter).
+(Python signal handlers, see node_utils.StopOnSignal; exit 2 on a refused parameter).
 A SIGKILL leaves a bag that ``quad-bag recover <bag>`` turns into a valid bag.
 """
 from __future__ import annotations
@@ -53,7 +53,7 @@ from quad_msgs_tools import topics as T
 from quad_msgs_tools.bag.common import BagError
 from quad_msgs_tools.bag.record import BagWriter
 from quad_msgs_tools.diagnostics import DiagnosticsReporter, OK, WARN
-from quad_msgs_tools.bag.signals import StopOnSignal
+from quad_msgs_tools.node_utils import StopOnSignal
 from quad_msgs_tools.node_utils import ConfigError, declare_parameters, Param
 
 MAX_PENDING = 10000

@@ -56,7 +56,7 @@ from rosgraph_msgs.msg import Clock
 from quad_msgs_tools import qos as Q
 from quad_msgs_tools.bag.common import BagError
 from quad_msgs_tools.bag.replay import matches, ReplayPlan
-from quad_msgs_tools.bag.signals import StopOnSignal
+from quad_msgs_tools.node_utils import StopOnSignal
 from quad_msgs_tools.diagnostics import DiagnosticsReporter, OK, WARN
 from quad_msgs_tools.node_utils import ConfigError, declare_parameters, Param
 from quad_msgs_tools.topics import CLOCK
