@@ -1,0 +1,130 @@
+"""The shell-started graph end to end: fly a short scenario through the scripts, score the bag.
+
+Every process the graph script starts is listed in its output ("started NAME (pid N)"); after
+the script ends none of those PIDs may be alive. The fly test checks the metrics quad-bag
+computes from the recorded bag.
+"""
+import json
+import os
+from pathlib import Path
+import re
+import signal
+import subprocess
+import time
+
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[2]
+FLY = REPO / 'ros2_ws' / 'scripts' / 'fly.sh'
+GRAPH = REPO / 'ros2_ws' / 'config' / 'graph.yaml'
+
+
+def _pids(text: str) -> dict[str, int]:
+    return {m.group(1): int(m.group(2))
+            for m in re.finditer(r'started (\S+) \(pid (\d+)\)', text)}
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # a zombie of an exited child still answers kill(0): look at its state
+    try:
+        return Path(f'/proc/{pid}/stat').read_text().split()[2] != 'Z'
+    except OSError:
+        return False
+
+
+def _short_graph(tmp_path: Path, scenario: Path, rtf: float = 3.0) -> Path:
+    spec = yaml.safe_load(GRAPH.read_text())
+    for n in spec['nodes']:
+        if n['name'] == 'scenario':
+            n['args'] = ['--file', str(scenario)]
+        if n['name'] == 'plant_sim':
+            n.setdefault('set', {})['real_time_factor'] = rtf
+    out = tmp_path / 'graph.yaml'
+    out.write_text(yaml.safe_dump(spec))
+    return out
+
+
+@pytest.fixture
+def short_scenario(tmp_path) -> Path:
+    mission = tmp_path / 'mission.yaml'
+    mission.write_text(yaml.safe_dump({'waypoints': [[1.5, 0.0, 1.5], [1.5, 1.5, 1.5],
+                                                      [0.0, 1.5, 1.5]]}))
+    sc = tmp_path / 'short.yaml'
+    sc.write_text(yaml.safe_dump({
+        'name': 'short', 'end_after_s': 6.0, 'entries': [
+            {'t': 1.0, 'request': 'takeoff', 'required': True, 'retry_for_s': 5.0},
+            {'t': 5.0, 'request': 'goal', 'x': 1.5, 'y': 0.0, 'z': 1.5, 'yaw_deg': 0.0,
+             'required': True},
+            {'t': 16.0, 'request': 'mission', 'file': str(mission), 'required': True,
+             'retry_for_s': 5.0},
+            {'t': 36.0, 'request': 'land', 'required': True}]}))
+    return sc
+
+
+def test_fly_script_records_and_scores_a_short_scenario(tmp_path, short_scenario, ros_env):
+    run_dir = tmp_path / 'run'
+    graph = _short_graph(tmp_path, short_scenario)
+    res = subprocess.run(['bash', str(FLY), '--graph', str(graph), '--run-dir', str(run_dir)],
+                         capture_output=True, text=True, env=ros_env, timeout=600)
+    out = res.stdout + res.stderr
+    assert res.returncode == 0, out[-4000:]
+    pids = _pids(out)
+    assert {'recorder', 'plant_sim', 'executive', 'scenario'} <= set(pids), out
+    assert not [n for n, p in pids.items() if _alive(p)], out
+    bag = run_dir / 'bag'
+    assert (bag / 'metadata.yaml').exists()
+    assert (run_dir / 'plots').is_dir() and any((run_dir / 'plots').glob('*.png'))
+    m = json.loads((run_dir / 'metrics.json').read_text())
+    text = json.dumps(m)
+    # the flight went through the expected modes and ended on the ground
+    for mode in ('TAKE_OFF', 'POSITION', 'TRAJECTORY', 'LANDING', 'LANDED'):
+        assert mode in text, f'{mode} missing from the recorded mode transitions'
+    dists = [p['min_dist_m'] for w in m['waypoints'] for p in w['points']]
+    assert len(dists) == 3 and max(dists) < 0.35, m['waypoints']
+    assert m['overall']['electrical_energy_j'] > 500.0  # ~35 W of hover power for > 30 s
+    # the plant's own energy counter agrees with V*I integrated from the bag
+    assert m['overall']['electrical_energy_j'] == pytest.approx(
+        m['overall']['electrical_energy_diag_j'], rel=0.05)
+    assert 'summary:' in res.stdout and 'waypoints' in res.stdout
+
+
+def test_graph_stops_everything_on_ctrl_c(tmp_path, short_scenario, ros_env):
+    graph = _short_graph(tmp_path, short_scenario, rtf=1.0)
+    run_dir = tmp_path / 'run'
+    proc = subprocess.Popen(
+        ['bash', str(REPO / 'ros2_ws' / 'scripts' / 'run_graph.sh'), '--graph', str(graph),
+         '--run-dir', str(run_dir)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True, env=ros_env)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not (run_dir / 'executive.log').exists():
+            time.sleep(0.2)
+        time.sleep(8.0)  # let everything start and fly a little
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=90)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, out
+    pids = _pids(out)
+    assert len(pids) >= 8, out
+    assert not [n for n, p in pids.items() if _alive(p)], out
+    assert (run_dir / 'bag' / 'metadata.yaml').exists(), out  # closed cleanly
+
+
+def test_graph_fails_when_a_node_dies(tmp_path, short_scenario, ros_env):
+    graph = _short_graph(tmp_path, short_scenario)
+    res = subprocess.run(
+        ['bash', str(REPO / 'ros2_ws' / 'scripts' / 'run_graph.sh'), '--graph', str(graph),
+         '--run-dir', str(tmp_path / 'run'), '--set', 'height_controller.state_timeout_s=-1.0'],
+        capture_output=True, text=True, env=ros_env, timeout=300)
+    out = res.stdout + res.stderr
+    assert res.returncode == 1, out
+    assert 'height_controller died' in out, out
+    assert 'state_timeout_s' in (tmp_path / 'run' / 'height_controller.log').read_text()
+    assert not [n for n, p in _pids(out).items() if _alive(p)], out
