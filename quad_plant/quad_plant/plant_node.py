@@ -90,7 +90,7 @@ def _params_spec() -> list[Param]:
               read_only=True),
         Param('odom_rate_hz', 100.0, 'odom and rotor_state rate, sim time [Hz]', min=1.0,
               max=1000.0, read_only=True),
-        Param('clock_period_s', 0.002, '/clock publish period, sim time [s]', min=0.001,
+        Param('clock_period_s', 0.005, '/clock publish period, sim time [s]', min=0.001,
               max=0.02, read_only=True),
         Param('command_timeout_s', 0.2, 'No motor_cmd for this long (sim) -> motors off [s]',
               min=0.005, max=10.0),
@@ -104,6 +104,9 @@ def _params_spec() -> list[Param]:
               read_only=True),
         Param('lockstep_timeout_s', 0.02, 'Bounded lockstep wait, wall time [s]', min=0.0,
               max=1.0),
+        Param('min_callbacks_per_frame', 8,
+              'Callbacks served after every imu frame even when behind schedule', min=1,
+              max=1000, read_only=True),
         Param('diagnostics_period_s', 1.0, 'Health summary period, sim time [s]', min=0.05,
               max=60.0),
     ]
@@ -150,6 +153,7 @@ class PlantSim(Node):
         self.latency_ms: deque = deque(maxlen=5000)
         self.imu_wall: dict[int, float] = {}
         self.awaiting_stamp: int | None = None
+        self.min_callbacks_per_frame = int(v['min_callbacks_per_frame'])
 
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
         self.pub_imu = self.create_publisher(Imu, topics.IMU, qos.SENSOR_PUB)
@@ -243,6 +247,10 @@ class PlantSim(Node):
                 wall0 += behind
                 deadline += behind
             lock_deadline = time.monotonic() + float(self.cfg['lockstep_timeout_s'])
+            # Serve what is ready even when behind schedule: a loaded (or composed) graph then
+            # runs slower than asked instead of starving its services and timers.
+            for _ in range(self.min_callbacks_per_frame):
+                executor.spin_once(timeout_sec=0.0)
             while True:
                 now = time.monotonic()
                 waiting = self.awaiting_stamp is not None and now < lock_deadline

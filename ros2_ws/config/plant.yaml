@@ -23,10 +23,11 @@
     integration_dt_s: 0.001      # RK4 at 1 kHz
     imu_rate_hz: 500.0
     odom_rate_hz: 100.0
-    clock_period_s: 0.002
+    clock_period_s: 0.005        # 200 Hz of sim time: enough for 100 Hz timers, cheap for every node
     command_timeout_s: 0.2       # sim seconds without motor_cmd -> motors off
     wait_for_first_command: false   # true for an airborne start: hold t = 0 until the controllers answer
     wait_for_first_command_timeout_s: 60.0
     lockstep: false
     lockstep_timeout_s: 0.02
+    min_callbacks_per_frame: 8   # served after each imu frame even when behind (composed graphs)
     diagnostics_period_s: 1.0
