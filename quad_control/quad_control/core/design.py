@@ -66,7 +66,10 @@ class DesignTargets:
     position_overshoot_pct: float = 10.0      # paper
     position_tf_ratio: float = 0.1            # T_F = 0.1 T_D [PROP]
     position_sat_step_m: float = 5.0          # saturated-step check [PROP]
-    position_sat_overshoot_pct: float = 10.0  # family choice criterion [PROP]
+    # family choice criterion [PROP]: the saturated 5 m step predicted on the linear model with
+    # the 8 deg clamp overshoots ~2.5 points less than the nonlinear plant does (12.7 % measured
+    # for a 10 % prediction), so 8 % predicted gives the paper's ~10 % on the plant.
+    position_sat_overshoot_pct: float = 8.0
     position_td_grid_s: Tuple[float, ...] = (0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0, 2.4, 2.8)
     height_omega_settle_rad_s: float = 3.0    # ITAE 3rd order [PROP]
     height_omega_hover_rad_s: float = 2.0     # ITAE 2nd order [PROP]

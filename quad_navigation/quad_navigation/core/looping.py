@@ -13,8 +13,9 @@ Rotors are numbered 1..4 as MODEL_SPEC section 1 ('x' layout): 1 front-left, 2 f
 the front pair off pitches the nose down, i.e. positive omega_y (FLU body y, left).
 
 [PROP] safety items: the flip is refused below a safe altitude and when the height automaton
-is not in HOVER; if lift-off does not reach the trigger speed, or the rotation is not complete
-within a timeout, the automaton aborts to CONTROL_ACTIVATION and reports ABORTED.
+is not in HOVER; if lift-off does not reach the trigger speed, the rotation stalls in SPINNING
+(omega_y below stall_rate_rad_s), or the rotation is not complete within a timeout, the
+automaton aborts to CONTROL_ACTIVATION and reports ABORTED.
 
 Pure numpy; never imports ROS.
 """
@@ -63,6 +64,7 @@ class LoopEvent(enum.Enum):
     LEVELED = 'LEVELED'
     LOOP_DONE = 'LOOP_DONE'
     ABORTED = 'ABORTED'            # raised once, when the abort path is taken
+    STALLED = 'STALLED'            # SPINNING: omega_y fell below the stall rate (then ABORTED)
     RECOVERED = 'RECOVERED'        # an aborted flip has levelled (instead of LOOP_DONE)
 
 
@@ -135,6 +137,10 @@ class LoopingConfig:
         rotation_timeout_s: abort if 2 pi is not reached this long after SPIN starts [s]
             ([PROP] 1.5; the nominal loop takes about 0.6 s).
         counter_spin_early_end: end COUNTER_SPIN when omega_y <= 0 ([PROP] True).
+        stall_rate_rad_s: abort SPINNING when omega_y falls below this rate before 2 pi
+            ([PROP] 0.5 rad/s). In SPINNING the motors are off, so omega_y can only decay; a
+            stalled rotation would otherwise keep the motors off (free fall) until
+            rotation_timeout_s. 0 disables the rule.
     """
 
     u_max_v: float = 12.0
@@ -147,6 +153,7 @@ class LoopingConfig:
     lift_off_timeout_s: float = 2.0
     rotation_timeout_s: float = 1.5
     counter_spin_early_end: bool = True
+    stall_rate_rad_s: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ('u_max_v', 'trigger_climb_rate_m_s', 'tau1_s', 'rotation_target_rad',
@@ -154,6 +161,8 @@ class LoopingConfig:
                      'rotation_timeout_s'):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f'{name} must be > 0, got {getattr(self, name)}')
+        if not self.stall_rate_rad_s >= 0.0:
+            raise ValueError(f'stall_rate_rad_s must be >= 0, got {self.stall_rate_rad_s}')
 
 
 @dataclass(frozen=True)
@@ -320,6 +329,9 @@ class LoopingAutomaton:
                 events.append(LoopEvent.ROTATION_COMPLETE)
                 self._enter(LoopState.COUNTER_SPIN, t)
             elif t - self._t_spin_start > cfg.rotation_timeout_s:
+                self._abort(t, events)
+            elif omega_y_rad_s < cfg.stall_rate_rad_s:
+                events.append(LoopEvent.STALLED)
                 self._abort(t, events)
         elif s is LoopState.COUNTER_SPIN:
             if t - self._t_entry >= cfg.tau1_s:

@@ -159,6 +159,34 @@ def test_abort_when_rotation_not_completed_in_time():
     assert not any(LoopEvent.LOOP_DONE in o.events for _, o in trace)
 
 
+def test_abort_when_rotation_stalls_in_spinning():
+    # motors off in SPINNING: a rotation rate below the stall rate cannot complete 2 pi, so the
+    # automaton aborts at once instead of free-falling until the timeout
+    auto = LoopingAutomaton(LoopingConfig(tau1_s=0.06, rotation_timeout_s=1.5,
+                                          stall_rate_rad_s=0.5))
+    veh = ScriptedVehicle(alpha_rad_s2=5.0)     # 0.3 rad/s after tau_1
+    assert auto.request(0.0, [0.0, 0.0, 5.0], 0.0, hovering=True).accepted
+    trace = _run(auto, veh, t_end=3.0)
+    stalled = [(t, o) for t, o in trace if LoopEvent.STALLED in o.events]
+    assert len(stalled) == 1
+    t_st, o_st = stalled[0]
+    assert LoopEvent.ABORTED in o_st.events and o_st.state is LoopState.CONTROL_ACTIVATION
+    t_spinning = next(t for t, o in trace if o.state is LoopState.SPINNING)
+    assert t_st - t_spinning == pytest.approx(0.0, abs=0.0041)
+    # disabled rule: the timeout path is taken instead
+    auto = LoopingAutomaton(LoopingConfig(tau1_s=0.06, rotation_timeout_s=1.0,
+                                          stall_rate_rad_s=0.0))
+    veh = ScriptedVehicle(alpha_rad_s2=5.0)
+    assert auto.request(0.0, [0.0, 0.0, 5.0], 0.0, hovering=True).accepted
+    trace = _run(auto, veh, t_end=3.0)
+    assert not any(LoopEvent.STALLED in o.events for _, o in trace)
+    t_ab = next(t for t, o in trace if LoopEvent.ABORTED in o.events)
+    t_spin = next(t for t, o in trace if o.state is LoopState.SPIN)
+    assert t_ab - t_spin == pytest.approx(1.0, abs=0.01)
+    with pytest.raises(ValueError):
+        LoopingConfig(stall_rate_rad_s=-1.0)
+
+
 def test_abort_when_lift_off_too_weak():
     auto = LoopingAutomaton(LoopingConfig(lift_off_timeout_s=0.5))
     assert auto.request(0.0, [0.0, 0.0, 5.0], 0.0, hovering=True).accepted

@@ -1,0 +1,44 @@
+"""MODEL_SPEC section 9 acceptance criteria of experiment E3 (experiments/e3_imbalance.py), one
+test per bold criterion. The experiment computes every check from the logged nonlinear flight;
+the criterion text, the measured value and the tolerance are in the check (and in
+docs/experiments.md).
+"""
+import pytest
+
+from experiments import e3_imbalance as exp
+
+pytestmark = pytest.mark.slow
+
+NAMES = [
+    'k1=k2=1.05: y unaffected',
+    'k1=k2=0.95: y unaffected',
+    'k1=k2=1.10: y unaffected',
+    'k1=k2=1.05: x disturbed',
+    'k1=k2=0.95: x disturbed',
+    'x grows with |delta|',
+    'k2=k3=1.05: mirrors (x unaffected)',
+    'k2=k3=1.05: mirrors (y disturbed)',
+    'k2=k3=0.95: mirrors (x unaffected)',
+    'k2=k3=0.95: mirrors (y disturbed)',
+]
+
+
+@pytest.fixture(scope='module')
+def result():
+    return exp.run()
+
+
+def _check(result, name):
+    found = [c for c in result.checks if c.name == name]
+    assert len(found) == 1, f'no check named {name!r}'
+    return found[0]
+
+
+@pytest.mark.parametrize('name', NAMES)
+def test_acceptance(result, name):
+    c = _check(result, name)
+    assert c.passed, f'{name}: {c.criterion}; measured {c.measured}'
+
+
+def test_every_check_is_listed(result):
+    assert sorted(c.name for c in result.checks) == sorted(NAMES)
