@@ -324,6 +324,8 @@ def test_flip_then_failsafe(full_graph):
         assert res.success, res.message
         op.wait(lambda: op.mode.startswith('LOOPING'), 10.0, 'LOOPING')
         op.wait(lambda: op.mode.startswith('POSITION'), 60.0, 'back in POSITION')
+        # looping/state and mode come from two publishers: DONE may arrive just after the mode
+        op.wait(lambda: 'DONE' in op.loop_states[n_loop:], 10.0, 'looping DONE')
         states = op.loop_states[n_loop:]
         for s in ('SPIN', 'SPINNING', 'COUNTER_SPIN', 'DONE'):
             assert s in states, states

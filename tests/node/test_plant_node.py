@@ -20,7 +20,10 @@ U_HOVER = hover_trim(os4_params()).voltage_v
 
 
 def _plant(node_logs, ros_env, **params) -> NodeProcess:
-    base = {'initial.position_m': [0.0, 0.0, 2.0], 'initial.rotors_at_hover': True}
+    # airborne start: hold t = 0 until the test's responder answers, or the vehicle falls
+    # (motors off) for as long as the responder takes to come up on a loaded machine
+    base = {'initial.position_m': [0.0, 0.0, 2.0], 'initial.rotors_at_hover': True,
+            'wait_for_first_command': True}
     base.update(params)
     argv = node_argv('quad_plant.plant_node', params_files=[CONFIG_DIR / 'plant.yaml'],
                      params=base, use_sim_time=False)
