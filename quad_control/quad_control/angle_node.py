@@ -170,7 +170,7 @@ NODE_CLASS = AngleControllerNode
 
 
 def main(args=None) -> int:
-    return run_node(NODE_CLASS, args)
+    return run_node(NODE_CLASS, args, executor_kind='events')
 
 
 if __name__ == '__main__':

@@ -143,12 +143,14 @@ def spin_until_stopped(executor, slice_sec: float = 0.1) -> None:
 
 
 def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
-             spin: Callable[[Node, Any], None] | None = None) -> int:
+             spin: Callable[[Node, Any], None] | None = None, executor_kind: str = '') -> int:
     """Jazzy main idiom: init, spin, exit 0 on SIGINT/SIGTERM, exit 2 on a refused parameter.
 
     ``spin(node, executor)`` replaces ``executor.spin()`` for nodes that run their own loop
     (the plant paces its integration and serves callbacks in between).
-    Set ``QUAD_EXECUTOR=events`` to spin with rclpy's experimental EventsExecutor.
+    ``executor_kind`` 'events' spins with rclpy's EventsExecutor (a callback costs ~30 us
+    instead of ~190 us with the SingleThreadedExecutor; the plant uses it), 'single' or '' the
+    SingleThreadedExecutor; ``QUAD_EXECUTOR`` in the environment overrides both.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     STOP.install()
@@ -156,7 +158,8 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
     code = 0
     try:
         node = make_node()
-        if os.environ.get('QUAD_EXECUTOR') == 'events':
+        kind = os.environ.get('QUAD_EXECUTOR') or executor_kind or 'single'
+        if kind == 'events':
             from rclpy.experimental import EventsExecutor
             executor = EventsExecutor()
         else:

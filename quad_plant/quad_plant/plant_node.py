@@ -104,7 +104,7 @@ def _params_spec() -> list[Param]:
               read_only=True),
         Param('lockstep_timeout_s', 0.02, 'Bounded lockstep wait, wall time [s]', min=0.0,
               max=1.0),
-        Param('min_callbacks_per_frame', 8,
+        Param('min_callbacks_per_frame', 1,
               'Callbacks served after every imu frame even when behind schedule', min=1,
               max=1000, read_only=True),
         Param('diagnostics_period_s', 1.0, 'Health summary period, sim time [s]', min=0.05,
@@ -156,7 +156,7 @@ class PlantSim(Node):
         self.min_callbacks_per_frame = int(v['min_callbacks_per_frame'])
 
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
-        self.pub_imu = self.create_publisher(Imu, topics.IMU, qos.SENSOR_PUB)
+        self.pub_imu = self.create_publisher(Imu, topics.IMU, qos.SENSOR)
         self.pub_odom = self.create_publisher(Odometry, topics.ODOM, qos.SENSOR_PUB)
         self.pub_rotor = self.create_publisher(JointState, topics.ROTOR_STATE, qos.SENSOR_PUB)
         self.create_subscription(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.COMMAND)
@@ -224,6 +224,7 @@ class PlantSim(Node):
         if self.cfg['wait_for_first_command']:
             self._wait_for_first_command(executor)
         wall0 = time.monotonic()
+        self.wall_start = wall0
         while not stop_requested():
             for _ in range(self.steps_per_imu):
                 self._check_timeout()
@@ -235,7 +236,7 @@ class PlantSim(Node):
                 if self.step_count % self.steps_per_odom == 0:
                     self._publish_odom()
                 if self.step_count % self.steps_per_diag == 0:
-                    self._publish_health(wall0)
+                    self._publish_health()
             self._publish_imu()
             if lockstep and not self.timed_out:
                 self.awaiting_stamp = self.t_ns
@@ -247,10 +248,11 @@ class PlantSim(Node):
                 wall0 += behind
                 deadline += behind
             lock_deadline = time.monotonic() + float(self.cfg['lockstep_timeout_s'])
-            # Serve what is ready even when behind schedule: a loaded (or composed) graph then
-            # runs slower than asked instead of starving its services and timers.
-            for _ in range(self.min_callbacks_per_frame):
-                executor.spin_once(timeout_sec=0.0)
+            if time.monotonic() >= deadline:
+                # Behind schedule: still serve a few ready callbacks, so a loaded (or composed)
+                # graph runs slower than asked instead of starving its services and timers.
+                for _ in range(self.min_callbacks_per_frame):
+                    executor.spin_once(timeout_sec=0.0)
             while True:
                 now = time.monotonic()
                 waiting = self.awaiting_stamp is not None and now < lock_deadline
@@ -339,8 +341,8 @@ class PlantSim(Node):
         rs.header.stamp = stamp
         self.pub_rotor.publish(rs)
 
-    def _publish_health(self, wall0: float) -> None:
-        wall = time.monotonic() - wall0
+    def _publish_health(self) -> None:
+        wall = time.monotonic() - self.wall_start
         sim = self.step_count * self.dt_s
         lat = np.array(self.latency_ms) if self.latency_ms else np.zeros(1)
         level = DiagnosticStatus.WARN if self.timed_out else DiagnosticStatus.OK
@@ -363,7 +365,8 @@ NODE_CLASS = PlantSim
 
 
 def main(args=None) -> int:
-    return run_node(PlantSim, args, spin=lambda node, executor: node.run(executor))
+    return run_node(PlantSim, args, spin=lambda node, executor: node.run(executor),
+                    executor_kind='events')
 
 
 if __name__ == '__main__':

@@ -29,5 +29,5 @@
     wait_for_first_command_timeout_s: 60.0
     lockstep: false
     lockstep_timeout_s: 0.02
-    min_callbacks_per_frame: 8   # served after each imu frame even when behind (composed graphs)
+    min_callbacks_per_frame: 1   # spins after each imu frame even when behind (composed: more)
     diagnostics_period_s: 1.0

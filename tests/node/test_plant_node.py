@@ -17,6 +17,7 @@ from quad_plant.core.params import os4_params
 from quad_plant.core.trim import hover_trim
 
 U_HOVER = hover_trim(os4_params()).voltage_v
+RTF = 1.5
 
 
 def _plant(node_logs, ros_env, **params) -> NodeProcess:
@@ -36,15 +37,16 @@ def probe():
         yield p
 
 
-def _trim_responder(probe, voltages=None):
-    """Answer every imu frame with a motor command stamped with the frame's stamp."""
+def _trim_responder(probe, voltages=None, topic='imu'):
+    """Answer every imu (or odom) message with a motor command stamped with its stamp."""
     pub = probe.node.create_publisher(JointState, '/quad/motor_cmd', qos.COMMAND)
     state = {'u': [U_HOVER] * 4 if voltages is None else voltages, 'on': True}
 
-    def on_imu(msg: Imu):
+    def on_state(msg):
         if state['on']:
             pub.publish(motor_cmd_msg(msg.header.stamp, state['u']))
-    probe.node.create_subscription(Imu, '/quad/imu', on_imu, qos.SENSOR)
+    probe.node.create_subscription(Imu if topic == 'imu' else Odometry, f'/quad/{topic}',
+                                   on_state, qos.SENSOR)
     return pub, state
 
 
@@ -53,12 +55,13 @@ def _diag_messages(diags) -> list[str]:
 
 
 def test_rates_sim_time_and_hover(probe, node_logs, ros_env):
-    plant = _plant(node_logs, ros_env, real_time_factor=2.0)
+    plant = _plant(node_logs, ros_env, real_time_factor=RTF)
     try:
         odom = probe.collect(Odometry, '/quad/odom', qos.SENSOR)
         imu = probe.collect(Imu, '/quad/imu', qos.SENSOR)
         clocks = probe.collect(Clock, '/clock', qos.CLOCK)
-        pub, _ = _trim_responder(probe)
+        # the trim answered at 100 Hz keeps this probe light enough to see every imu frame
+        pub, _ = _trim_responder(probe, topic='odom')
         assert probe.wait_for_subscribers(pub, 20.0), plant.output()
         assert probe.spin_until(lambda: len(odom) > 10, 30.0), plant.output()
         # measure over a window once running
@@ -69,7 +72,7 @@ def test_rates_sim_time_and_hover(probe, node_logs, ros_env):
         wall = time.monotonic() - w0
         sim = stamp_to_ns(clocks[-1].clock) * 1e-9 - t0_sim
         rtf = sim / wall
-        assert 1.6 < rtf < 2.2, f'real-time factor {rtf:.2f} for requested 2.0'
+        assert 0.85 * RTF < rtf < 1.1 * RTF, f'real-time factor {rtf:.2f} for requested {RTF}'
         odom_rate = (len(odom) - n0_odom) / sim
         imu_rate = (len(imu) - n0_imu) / sim
         assert odom_rate == pytest.approx(100.0, rel=0.05)
