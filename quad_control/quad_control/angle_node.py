@@ -30,10 +30,10 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import QuaternionStamped, WrenchStamped
 from sensor_msgs.msg import Imu, JointState
 
-from quad_control.layer_node import LayerNode, Staleness
+from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import euler_from_quat, motor_cmd_msg, quat_from_msg
-from quad_msgs_tools.node_utils import Param, run_node
+from quad_msgs_tools.node_utils import Freshness, Param, run_node
 
 
 class AngleControllerNode(LayerNode):
@@ -62,9 +62,9 @@ class AngleControllerNode(LayerNode):
         self.attitude_ref: tuple[float, float, float] | None = None
         self.thrust_n: float | None = None
         self.last_att = None  # (roll, pitch, yaw, omega) of the last imu frame
-        self.imu_fresh = Staleness('imu', self.cfg['state_timeout_s'])
-        self.ref_fresh = Staleness('attitude_cmd', self.cfg['reference_timeout_s'])
-        self.thrust_fresh = Staleness('thrust_cmd', self.cfg['reference_timeout_s'])
+        self.imu_fresh = Freshness('imu', self.cfg['state_timeout_s'])
+        self.ref_fresh = Freshness('attitude_cmd', self.cfg['reference_timeout_s'])
+        self.thrust_fresh = Freshness('thrust_cmd', self.cfg['reference_timeout_s'])
         self.saturated_frames = 0
         self.frames = 0
         self.pub = self.create_publisher(JointState, topics.MOTOR_CMD, qos.SENSOR_PUB)

@@ -24,10 +24,10 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from std_msgs.msg import String
 
-from quad_control.layer_node import LayerNode, Staleness
+from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import euler_from_quat, quat_from_msg
-from quad_msgs_tools.node_utils import Param, run_node
+from quad_msgs_tools.node_utils import Freshness, Param, run_node
 
 
 def world_velocity(msg: Odometry, q_wxyz) -> np.ndarray:
@@ -51,7 +51,7 @@ class HeightControllerNode(LayerNode):
                                          rate_hz=100.0,
                                          tilt_compensation=self.cfg['tilt_compensation'])
         self.z_ref: float | None = None
-        self.odom_fresh = Staleness('odom', self.cfg['state_timeout_s'])
+        self.odom_fresh = Freshness('odom', self.cfg['state_timeout_s'])
         self.n_transitions = 0
         self.pub = self.create_publisher(WrenchStamped, topics.THRUST_CMD, qos.COMMAND)
         self.pub_state = self.create_publisher(String, topics.state_topic('height'), qos.LATCHED)

@@ -5,7 +5,7 @@
   nothing;
 - reference validation against the configured envelope (refused with a /diagnostics reason,
   the last good reference is held);
-- input staleness tracking on the node's (sim) clock, reported once per episode.
+- input staleness (node_utils.Freshness) on the node's (sim) clock, reported once per episode.
 """
 import hashlib
 import math
@@ -21,7 +21,7 @@ from std_msgs.msg import Bool
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose
 from quad_msgs_tools.diagnostics import DiagnosticsReporter
-from quad_msgs_tools.node_utils import Param, declare_parameters
+from quad_msgs_tools.node_utils import Freshness, Param, check_envelope, declare_parameters
 
 COMMON_PARAMS = [
     Param('vehicle.preset', 'os4', 'Vehicle parameter set the gains are designed for',
@@ -74,32 +74,6 @@ def load_design(params):
     return design
 
 
-class Staleness:
-    """Tracks one input's freshness; says when it goes stale and when it comes back."""
-
-    def __init__(self, name: str, timeout_s: float) -> None:
-        self.name = name
-        self.timeout_s = timeout_s
-        self.last_s: float | None = None
-        self.stale = False
-
-    def touch(self, now_s: float) -> bool:
-        """Record a fresh sample; True if it had been stale (a recovery)."""
-        self.last_s = now_s
-        was = self.stale
-        self.stale = False
-        return was
-
-    def check(self, now_s: float) -> bool:
-        """True exactly when the input has just gone stale."""
-        if self.last_s is None or self.stale:
-            return False
-        if now_s - self.last_s > self.timeout_s:
-            self.stale = True
-            return True
-        return False
-
-
 class LayerNode(Node):
     """Base of angle_controller, height_controller and position_controller."""
 
@@ -145,12 +119,8 @@ class LayerNode(Node):
         """
         x, y, z, yaw = parse_pose(msg)
         c = self.cfg
-        lim = c['envelope.xy_max_m']
-        if abs(x) > lim or abs(y) > lim:
-            raise ValueError(f'x={x:g}, y={y:g} outside the envelope |x|,|y| <= {lim:g} m')
-        if not c['envelope.z_min_m'] <= z <= c['envelope.z_max_m']:
-            raise ValueError(f'z={z:g} outside the envelope [{c["envelope.z_min_m"]:g}, '
-                             f'{c["envelope.z_max_m"]:g}] m')
+        check_envelope(x, y, z, c['envelope.xy_max_m'], c['envelope.z_min_m'],
+                       c['envelope.z_max_m'])
         if not math.isfinite(yaw):
             raise ValueError('yaw is not finite')
         return x, y, z, yaw

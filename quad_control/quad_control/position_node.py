@@ -21,10 +21,10 @@ from geometry_msgs.msg import PoseStamped, QuaternionStamped
 from nav_msgs.msg import Odometry
 import numpy as np
 
-from quad_control.layer_node import LayerNode, Staleness
+from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import euler_from_quat, quat_from_euler, quat_from_msg, quat_to_msg
-from quad_msgs_tools.node_utils import run_node
+from quad_msgs_tools.node_utils import Freshness, run_node
 
 
 class PositionControllerNode(LayerNode):
@@ -35,7 +35,7 @@ class PositionControllerNode(LayerNode):
         from quad_control.core.position import PositionPDT1
         self.pdt1 = PositionPDT1(self.design.position, rate_hz=100.0)
         self.ref: tuple[float, float, float] | None = None
-        self.odom_fresh = Staleness('odom', self.cfg['state_timeout_s'])
+        self.odom_fresh = Freshness('odom', self.cfg['state_timeout_s'])
         self.ticks = 0
         self.saturated_ticks = 0
         self.pub = self.create_publisher(QuaternionStamped, topics.ATTITUDE_CMD, qos.COMMAND)

@@ -197,3 +197,47 @@ def wait_for_subscribers(publisher, timeout_sec: float, count: int = 1) -> bool:
             return True
         time.sleep(0.02)
     return publisher.get_subscription_count() >= count
+
+
+class Freshness:
+    """The age of one input on the node's clock; says once when it goes stale."""
+
+    def __init__(self, name: str, timeout_s: float) -> None:
+        self.name = name
+        self.timeout_s = float(timeout_s)
+        self.last_s: float | None = None
+        self.stale = False
+
+    def touch(self, now_s: float) -> bool:
+        """Record a fresh sample; True if the input had been stale (a recovery)."""
+        self.last_s = now_s
+        was = self.stale
+        self.stale = False
+        return was
+
+    def fresh(self, now_s: float) -> bool:
+        """A sample came within the timeout."""
+        return self.last_s is not None and now_s - self.last_s <= self.timeout_s
+
+    def check(self, now_s: float) -> bool:
+        """True exactly when the input has just gone stale (it had been seen before)."""
+        if self.last_s is None or self.stale:
+            return False
+        if now_s - self.last_s > self.timeout_s:
+            self.stale = True
+            return True
+        return False
+
+
+def check_envelope(x: float, y: float, z: float, xy_max_m: float, z_min_m: float,
+                   z_max_m: float) -> None:
+    """Refuse a position outside the flight envelope.
+
+    Raises:
+        ValueError: |x| or |y| above ``xy_max_m``, or z outside [z_min_m, z_max_m]; the message
+            says which.
+    """
+    if abs(x) > xy_max_m or abs(y) > xy_max_m:
+        raise ValueError(f'x={x:g}, y={y:g} outside the envelope |x|,|y| <= {xy_max_m:g} m')
+    if not z_min_m <= z <= z_max_m:
+        raise ValueError(f'z={z:g} outside the envelope [{z_min_m:g}, {z_max_m:g}] m')

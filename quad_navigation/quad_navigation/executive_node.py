@@ -57,7 +57,7 @@ from std_srvs.srv import Trigger
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose, pose_msg
 from quad_msgs_tools.diagnostics import DiagnosticsReporter
-from quad_msgs_tools.node_utils import declare_parameters, Param, run_node
+from quad_msgs_tools.node_utils import check_envelope, declare_parameters, Param, run_node
 from quad_navigation.core.executive import (Event, Executive, LAYERS, layer_enables, Mode,
                                             PositionRequest, PositionSequencer)
 from quad_navigation.core.fly_by_wire import (apply_deadband, FlyByWire, FlyByWireConfig,
@@ -414,12 +414,8 @@ class ExecutiveNode(Node):
                                  f"'{topics.WORLD_FRAME}'")
             x, y, z, yaw = parse_pose(msg)
             c = self.cfg
-            lim = c['envelope.xy_max_m']
-            if abs(x) > lim or abs(y) > lim:
-                raise ValueError(f'x={x:g}, y={y:g} outside the envelope |x|,|y| <= {lim:g} m')
-            if not c['envelope.z_min_m'] <= z <= c['envelope.z_max_m']:
-                raise ValueError(f'z={z:g} outside the envelope [{c["envelope.z_min_m"]:g}, '
-                                 f'{c["envelope.z_max_m"]:g}] m')
+            check_envelope(x, y, z, c['envelope.xy_max_m'], c['envelope.z_min_m'],
+                           c['envelope.z_max_m'])
         except ValueError as exc:
             self._refuse('goal_pose', str(exc))
             return

@@ -2,7 +2,7 @@
 
 - ``OdomSample``: the odom message as numpy (world position, world velocity, yaw, quaternion);
 - ``attitude_cmd_msg``: an attitude reference as geometry_msgs/QuaternionStamped;
-- ``Freshness``: an input's age on the node's (sim) clock.
+- ``Freshness`` (from quad_msgs_tools.node_utils): an input's age on the node's (sim) clock.
 
 Quaternions are [w, x, y, z] (body FLU -> world ENU); the reorder from geometry_msgs happens in
 quad_msgs_tools.convert, as everywhere else.
@@ -17,6 +17,7 @@ import numpy as np
 from quad_msgs_tools import topics
 from quad_msgs_tools.convert import (euler_from_quat, quat_from_euler, quat_from_msg,
                                      quat_to_msg, stamp_to_ns)
+from quad_msgs_tools.node_utils import Freshness  # noqa: F401 - re-exported
 
 
 def rotation_matrix(q_wxyz) -> np.ndarray:
@@ -80,31 +81,3 @@ def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-class Freshness:
-    """The age of one input on the node's clock; says once when it goes stale."""
-
-    def __init__(self, name: str, timeout_s: float) -> None:
-        self.name = name
-        self.timeout_s = float(timeout_s)
-        self.last_s: float | None = None
-        self.stale = False
-
-    def touch(self, now_s: float) -> bool:
-        """Record a fresh sample; True if the input had been stale (a recovery)."""
-        self.last_s = now_s
-        was = self.stale
-        self.stale = False
-        return was
-
-    def fresh(self, now_s: float) -> bool:
-        """A sample came within the timeout."""
-        return self.last_s is not None and now_s - self.last_s <= self.timeout_s
-
-    def check(self, now_s: float) -> bool:
-        """True exactly when the input has just gone stale (it had been seen before)."""
-        if self.last_s is None or self.stale:
-            return False
-        if now_s - self.last_s > self.timeout_s:
-            self.stale = True
-            return True
-        return False
