@@ -8,6 +8,7 @@ simulation time) drives the shared executor; otherwise the executor spins.
 """
 import argparse
 import importlib
+import os
 import sys
 
 import yaml
@@ -42,14 +43,22 @@ def main(argv: list[str] | None = None) -> int:
     nodes = []
     code = 0
     try:
-        executor = SingleThreadedExecutor()
+        if os.environ.get('QUAD_EXECUTOR', 'events') == 'events':
+            from rclpy.experimental import EventsExecutor
+            executor = EventsExecutor()
+        else:
+            executor = SingleThreadedExecutor()
         for module, _name, spec in args.node:
             cls = importlib.import_module(module).NODE_CLASS
             node = cls(cli_args=_cli_args(args.namespace, yaml.safe_load(spec) or {}))
             nodes.append(node)
             executor.add_node(node)
         driver = next((n for n in nodes if hasattr(n, 'run')), None)
-        if driver is not None:
+        if driver is not None and hasattr(driver, 'min_callbacks_per_frame'):
+            # One executor serves every node: when the plant falls behind it must still serve
+            # about two callbacks per node per frame (imu/odom/clock/timers), or the executive's
+            # timers and services starve while the 500 Hz loop runs on.
+            driver.min_callbacks_per_frame = max(driver.min_callbacks_per_frame, 2 * len(nodes))
             driver.run(executor)
         else:
             spin_until_stopped(executor)

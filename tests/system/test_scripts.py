@@ -128,3 +128,27 @@ def test_graph_fails_when_a_node_dies(tmp_path, short_scenario, ros_env):
     assert 'height_controller died' in out, out
     assert 'state_timeout_s' in (tmp_path / 'run' / 'height_controller.log').read_text()
     assert not [n for n, p in _pids(out).items() if _alive(p)], out
+
+
+def test_composed_graph_flies_the_short_scenario(tmp_path, short_scenario, ros_env):
+    """All flight nodes in one process on one executor; recorder and scenario stay separate."""
+    graph = _short_graph(tmp_path, short_scenario)
+    run_dir = tmp_path / 'run'
+    res = subprocess.run(
+        ['bash', str(REPO / 'ros2_ws' / 'scripts' / 'run_graph.sh'), '--graph', str(graph),
+         '--run-dir', str(run_dir), '--composed'],
+        capture_output=True, text=True, env=ros_env, timeout=600)
+    out = res.stdout + res.stderr
+    assert res.returncode == 0, out[-3000:] + (run_dir / 'composed.log').read_text()[-3000:]
+    pids = _pids(out)
+    assert set(pids) == {'recorder', 'composed', 'scenario'}, pids
+    assert not [n for n, p in pids.items() if _alive(p)], out
+    log = (run_dir / 'composed.log').read_text()
+    for name in ('plant_sim', 'angle', 'height', 'position', 'executive', 'navigation', 'looping'):
+        assert name in log, name
+    from quad_msgs_tools.bag.analyze import flight_metrics, load_flight
+    m = flight_metrics(load_flight(run_dir / 'bag'))
+    modes = [tr['to'] for tr in m['transitions'] if tr['topic'] == 'mode']
+    assert 'TRAJECTORY' in modes and modes[-1] == 'LANDED', modes
+    dists = [p['min_dist_m'] for w in m['waypoints'] for p in w['points']]
+    assert len(dists) == 3 and max(dists) < 0.35, dists

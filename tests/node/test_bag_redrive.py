@@ -1,0 +1,98 @@
+"""Re-drive: a recorded flight replayed into fresh control nodes makes them recompute its commands.
+
+Phase 1 flies plant_sim + the three control layers on a position request and records it.
+Phase 2 starts fresh control layers and the replayer with ``redrive:=true`` (state and
+references only, /clock from the bag) and records what the layers publish. The height layer is
+a deterministic function of the odom stream and the reference, so its recomputed thrust_cmd,
+paired with the recorded one by header stamp (= the odom stamp it was computed from), must
+agree; the tolerance allows for the reference arriving one odom tick earlier or later.
+"""
+import signal
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+
+from quad_msgs_tools import qos
+from quad_msgs_tools.bag.analyze import load_flight
+from quad_msgs_tools.convert import pose_msg, stamp_to_ns
+from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, RosProbe, node_argv, wait_until
+
+FLY_S = 6.0
+
+
+def _layers(node_logs, ros_env, tag):
+    return [NodeProcess(node_argv(f'quad_control.{layer}_node',
+                                  params_files=[CONFIG_DIR / 'control.yaml'],
+                                  params={'enabled_at_start': True}),
+                        node_logs / f'{tag}_{layer}.log', env=ros_env).start()
+            for layer in ('angle', 'height', 'position')]
+
+
+def _recorder(node_logs, ros_env, tag, bag):
+    return NodeProcess(node_argv('quad_msgs_tools.bag.recorder_node',
+                                 params={'bag_path': str(bag)}),
+                       node_logs / f'{tag}_recorder.log', env=ros_env).start()
+
+
+def _stop(procs):
+    return [p.stop(signal.SIGINT) for p in procs]
+
+
+def test_redrive_recomputes_the_recorded_commands(tmp_path, node_logs, ros_env):
+    bag1, bag2 = tmp_path / 'flown', tmp_path / 'redriven'
+    plant = NodeProcess(node_argv(
+        'quad_plant.plant_node', params_files=[CONFIG_DIR / 'plant.yaml'], use_sim_time=False,
+        params={'initial.position_m': [0.0, 0.0, 1.0], 'initial.rotors_at_hover': True,
+                'lockstep': True, 'wait_for_first_command': True}),
+        node_logs / 'plant.log', env=ros_env)
+    procs = [_recorder(node_logs, ros_env, 'fly', bag1), plant.start(),
+             *_layers(node_logs, ros_env, 'fly')]
+    try:
+        with RosProbe('redrive_fly') as probe:
+            odom = probe.collect(Odometry, '/quad/odom', qos.SENSOR)
+            pub = probe.node.create_publisher(PoseStamped, '/quad/position_ref', qos.COMMAND)
+            # both outer layers and the recorder listen to position_ref
+            assert probe.wait_for_subscribers(pub, 90.0, count=3), [p.output() for p in procs]
+            assert probe.spin_until(lambda: len(odom) > 20, 60.0)
+            t0 = stamp_to_ns(odom[-1].header.stamp) * 1e-9
+            pub.publish(pose_msg(odom[-1].header.stamp, 'world', 0.5, 0.3, 1.4, 0.0))
+            assert probe.spin_until(
+                lambda: stamp_to_ns(odom[-1].header.stamp) * 1e-9 > t0 + FLY_S, 90.0)
+    finally:
+        codes = _stop(procs)  # the recorder first: it was started first
+    assert codes[0] == 0, procs[0].output()
+
+    replayer = NodeProcess(node_argv('quad_msgs_tools.bag.replayer_node', use_sim_time=False,
+                                     params={'bag': str(bag1), 'redrive': True,
+                                             'wait_for_subscribers_s': 60.0}),
+                           node_logs / 'replayer.log', env=ros_env)
+    procs = [_recorder(node_logs, ros_env, 'redrive', bag2), *_layers(node_logs, ros_env, 'rd')]
+    try:
+        # the replayer's subscriber wait is satisfied by the recorder alone: start it only once
+        # every layer has said it is ready
+        assert wait_until(lambda: all('layer ready' in p.output() for p in procs[1:]), 120.0), \
+            [p.output() for p in procs]
+        procs.append(replayer.start())
+        replayer.proc.wait(timeout=180)
+    finally:
+        codes = _stop(procs)
+    assert replayer.proc.returncode == 0, replayer.output()
+    assert codes[0] == 0, procs[0].output()
+
+    flown, redriven = load_flight(bag1), load_flight(bag2)
+    # Series.t is seconds since each bag's own start: back to absolute (header) sim time
+    t1 = flown.thrust_cmd.t + flown.start_ns * 1e-9
+    t2 = redriven.thrust_cmd.t + redriven.start_ns * 1e-9
+    f1, f2 = flown.thrust_cmd['f'], redriven.thrust_cmd['f']
+    assert len(t1) > 300 and len(t2) > 0.8 * len(t1), (len(t1), len(t2))
+    # pair by stamp (both are the stamps of the odom messages they were computed from)
+    idx = np.searchsorted(t1, t2)
+    ok = (idx < len(t1)) & (np.abs(t1[np.minimum(idx, len(t1) - 1)] - t2) < 1e-5)
+    assert ok.mean() > 0.95, ok.mean()
+    diff = np.abs(f1[idx[ok]] - f2[ok])
+    assert np.median(diff) < 1e-3 and np.percentile(diff, 95) < 0.05, \
+        (np.median(diff), np.percentile(diff, 95), diff.max())
+    # and the re-driven layers also produced attitude and motor commands from the replay
+    assert len(redriven.attitude_cmd.t) > 0.8 * len(flown.attitude_cmd.t)
+    assert len(redriven.motor_cmd.t) > 0.5 * len(flown.motor_cmd.t)
