@@ -53,7 +53,7 @@ class HeightControllerNode(LayerNode):
         self.z_ref: float | None = None
         self.odom_fresh = Freshness('odom', self.cfg['state_timeout_s'])
         self.n_transitions = 0
-        self.pub = self.create_publisher(WrenchStamped, topics.THRUST_CMD, qos.COMMAND)
+        self.pub = self.create_publisher(WrenchStamped, topics.THRUST_CMD, qos.SENSOR_PUB)
         self.pub_state = self.create_publisher(String, topics.state_topic('height'), qos.LATCHED)
         self.pub_state.publish(String(data=self.automaton.state_name))
         self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)

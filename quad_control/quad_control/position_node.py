@@ -38,7 +38,7 @@ class PositionControllerNode(LayerNode):
         self.odom_fresh = Freshness('odom', self.cfg['state_timeout_s'])
         self.ticks = 0
         self.saturated_ticks = 0
-        self.pub = self.create_publisher(QuaternionStamped, topics.ATTITUDE_CMD, qos.COMMAND)
+        self.pub = self.create_publisher(QuaternionStamped, topics.ATTITUDE_CMD, qos.SENSOR_PUB)
         self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
         self.create_subscription(PoseStamped, topics.POSITION_REF, self._on_ref, qos.COMMAND)
         self.create_timer(0.05, self._watchdog)

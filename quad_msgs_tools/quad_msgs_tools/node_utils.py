@@ -148,9 +148,11 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
 
     ``spin(node, executor)`` replaces ``executor.spin()`` for nodes that run their own loop
     (the plant paces its integration and serves callbacks in between).
-    ``executor_kind`` 'events' spins with rclpy's EventsExecutor (a callback costs ~30 us
-    instead of ~190 us with the SingleThreadedExecutor; the plant uses it), 'single' or '' the
-    SingleThreadedExecutor; ``QUAD_EXECUTOR`` in the environment overrides both.
+    ``executor_kind`` 'events' (the default) spins with rclpy's EventsExecutor: a callback costs
+    ~30 us instead of ~190 us with the SingleThreadedExecutor, which matters for every node on
+    the 500/100 Hz streams on two cores; 'single' takes the SingleThreadedExecutor (the
+    recorder needs it: the EventsExecutor cannot take raw subscriptions in rclpy 7.1.6).
+    ``QUAD_EXECUTOR`` in the environment overrides both.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     STOP.install()
@@ -158,7 +160,7 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
     code = 0
     try:
         node = make_node()
-        kind = os.environ.get('QUAD_EXECUTOR') or executor_kind or 'single'
+        kind = os.environ.get('QUAD_EXECUTOR') or executor_kind or 'events'
         if kind == 'events':
             from rclpy.experimental import EventsExecutor
             executor = EventsExecutor()

@@ -32,6 +32,8 @@ Parameters:
     wait_for_subscribers_s (float, 5.0): before starting, wait (at most this long) until every
         publisher in ``wait_topics`` has a subscriber.
     wait_topics (str[], []): topics to wait for; []: every replayed topic and /clock.
+    min_subscribers (int, 1): how many subscribers each waited topic needs (a re-drive into
+        three control layers plus a recorder wants e.g. 3 on position_ref).
     keep_alive (bool, False): stay up after the end (latched topics stay available).
 
 Exits 0 at the end of the bag (unless ``loop``/``keep_alive``), on SIGINT and SIGTERM; 2 when
@@ -81,6 +83,8 @@ PARAMS = (
           min=0.0, max=600.0, read_only=True),
     Param('wait_topics', [''], 'topics to wait for; empty: all replayed topics and /clock',
           read_only=True),
+    Param('min_subscribers', 1, 'subscribers each waited topic needs before starting', min=1,
+          max=100, read_only=True),
     Param('keep_alive', False, 'stay up after the end of the bag', read_only=True),
 )
 
@@ -149,12 +153,13 @@ class ReplayerNode(Node):
                 if not wanted or any(matches(t, w) for w in wanted)]
         if self.clock_pub is not None and (not wanted or CLOCK in wanted):
             pubs.append((CLOCK, self.clock_pub))
+        need = int(self.p['min_subscribers'])
         deadline = time.monotonic() + float(self.p['wait_for_subscribers_s'])
         while ok() and time.monotonic() < deadline:
-            if all(pub.get_subscription_count() > 0 for _, pub in pubs):
+            if all(pub.get_subscription_count() >= need for _, pub in pubs):
                 return
             time.sleep(0.02)
-        missing = [t for t, pub in pubs if pub.get_subscription_count() == 0]
+        missing = [t for t, pub in pubs if pub.get_subscription_count() < need]
         if missing:
             self.get_logger().warning(f'starting without subscribers on {missing}')
 
