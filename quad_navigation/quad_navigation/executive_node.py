@@ -151,6 +151,7 @@ class ExecutiveNode(Node):
         self.seq = PositionSequencer(PositionRequest(0.0, 0.0, 0.0, 0.0))
         self.pos_hold = True           # POSITION holds a point (no request being sequenced)
         self._pending_goal = PositionRequest(0.0, 0.0, 1.0, 0.0)
+        self._queued_goal: PositionRequest | None = None   # a goal sent during TAKE_OFF
         self.ref: tuple[float, float, float, float] | None = None   # x, y, z, yaw applied
         self.ref_pub_s = -1e9
         self.odom: OdomSample | None = None
@@ -274,6 +275,8 @@ class ExecutiveNode(Node):
     # --- transitions -----------------------------------------------------------------------
     def _on_transition(self, res) -> None:
         now = self.now_s()
+        if res.source is Mode.TAKE_OFF and res.target is not Mode.POSITION:
+            self._queued_goal = None   # take-off did not complete: forget the queued goal
         self.t_mode_s = now
         self.landed_since = None
         x, y, z, yaw = self._current_pose()
@@ -420,6 +423,14 @@ class ExecutiveNode(Node):
             self._refuse('goal_pose', str(exc))
             return
         self._pending_goal = PositionRequest(x, y, z, yaw)
+        if self.exe.mode is Mode.TAKE_OFF:
+            # an operator who sends a goal while the vehicle is still climbing to the take-off
+            # height means "go there next": keep it and sequence it once take-off is done
+            self._queued_goal = self._pending_goal
+            self.diag.report(DiagnosticStatus.OK, f'goal ({x:g}, {y:g}, {z:g}) queued until '
+                             'take-off completes', name='request', mode=self.label)
+            self.get_logger().info('goal queued until take-off completes')
+            return
         self._request(Event.GOAL)   # in POSITION a new goal restarts the sequence
 
     def _on_joy(self, msg: Joy) -> None:
@@ -512,6 +523,9 @@ class ExecutiveNode(Node):
                 if self._hovering() and self.ref is not None and \
                         abs(o.position_m[2] - self.ref[2]) < self.cfg['takeoff_tolerance_m']:
                     self._request(Event.TAKEOFF_DONE)
+                    if self._queued_goal is not None and self.exe.mode is Mode.POSITION:
+                        self._pending_goal, self._queued_goal = self._queued_goal, None
+                        self._request(Event.GOAL)
             elif mode is Mode.POSITION and not self.pos_hold:
                 self._sequence()
             elif mode is Mode.FLY_BY_WIRE:
