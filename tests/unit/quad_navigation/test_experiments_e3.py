@@ -5,6 +5,8 @@ docs/experiments.md).
 """
 import pytest
 
+from experiment_checks import acceptance_suite
+
 from experiments import e3_imbalance as exp
 
 pytestmark = pytest.mark.slow
@@ -23,22 +25,4 @@ NAMES = [
 ]
 
 
-@pytest.fixture(scope='module')
-def result():
-    return exp.run()
-
-
-def _check(result, name):
-    found = [c for c in result.checks if c.name == name]
-    assert len(found) == 1, f'no check named {name!r}'
-    return found[0]
-
-
-@pytest.mark.parametrize('name', NAMES)
-def test_acceptance(result, name):
-    c = _check(result, name)
-    assert c.passed, f'{name}: {c.criterion}; measured {c.measured}'
-
-
-def test_every_check_is_listed(result):
-    assert sorted(c.name for c in result.checks) == sorted(NAMES)
+result, test_acceptance, test_every_check_is_listed = acceptance_suite(exp, NAMES)

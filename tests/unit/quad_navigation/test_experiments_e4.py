@@ -4,6 +4,8 @@ criterion text, the measured value and the tolerance are in the check (and in do
 """
 import pytest
 
+from experiment_checks import acceptance_suite
+
 from experiments import e4_flip as exp
 
 pytestmark = pytest.mark.slow
@@ -16,22 +18,4 @@ NAMES = [
 ]
 
 
-@pytest.fixture(scope='module')
-def result():
-    return exp.run()
-
-
-def _check(result, name):
-    found = [c for c in result.checks if c.name == name]
-    assert len(found) == 1, f'no check named {name!r}'
-    return found[0]
-
-
-@pytest.mark.parametrize('name', NAMES)
-def test_acceptance(result, name):
-    c = _check(result, name)
-    assert c.passed, f'{name}: {c.criterion}; measured {c.measured}'
-
-
-def test_every_check_is_listed(result):
-    assert sorted(c.name for c in result.checks) == sorted(NAMES)
+result, test_acceptance, test_every_check_is_listed = acceptance_suite(exp, NAMES)
