@@ -42,7 +42,7 @@ import argparse
 from dataclasses import asdict, dataclass, field
 import math
 import sys
-from typing import Callable, Dict, Optional, Tuple
+from typing import Callable, Optional, Tuple
 
 import numpy as np
 from scipy import linalg, optimize
@@ -714,17 +714,12 @@ def design_controllers(params: VehicleParams, targets: Optional[DesignTargets] =
                             climb, tg)
 
 
-_DESIGN_CACHE: Dict[Tuple[int, int], ControllerDesign] = {}
-
-
-def cached_design(params: VehicleParams) -> ControllerDesign:
-    """:func:`design_controllers` with default targets, memoised per params (tests, batch)."""
-    key = (id(params), hash(repr(params)))
-    d = _DESIGN_CACHE.get(key)
-    if d is None:
-        d = design_controllers(params)
-        _DESIGN_CACHE[key] = d
-    return d
+def cached_design(params: VehicleParams,
+                  targets: Optional[DesignTargets] = None) -> ControllerDesign:
+    """:func:`design_controllers`, through the one design cache (memory + disk, keyed by the
+    parameters' content, the targets and the design sources: :mod:`.design_cache`)."""
+    from quad_control.core.design_cache import cached_design as _cached  # noqa: PLC0415
+    return _cached(params, targets)
 
 
 def format_design(d: ControllerDesign) -> str:

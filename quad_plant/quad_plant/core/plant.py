@@ -95,9 +95,43 @@ class SimLog:
         return self.voltages_v
 
 
+_KERNEL_READY = False
+
+
 def _kernel():
-    from . import kernel   # imported lazily: numba compile / cache load only when used
+    """The compiled kernel, imported lazily (numba compile or cache load only when used).
+
+    The first use in a process compiles (or loads from numba's on-disk cache) every entry point
+    with one warm-up call, under a file lock next to numba's cache: processes that start at
+    once (the graph's nodes configuring in parallel) compile once, the others wait and load.
+    """
+    global _KERNEL_READY
+    from . import kernel
+    if not _KERNEL_READY:
+        import os  # noqa: PLC0415
+        import tempfile  # noqa: PLC0415
+        from pathlib import Path  # noqa: PLC0415
+        from .file_lock import file_lock  # noqa: PLC0415
+        lock = Path(os.environ.get('NUMBA_CACHE_DIR') or tempfile.gettempdir()) / \
+            'quad_plant_kernel.lock'
+        with file_lock(lock):
+            warm_up(kernel)
+        _KERNEL_READY = True
     return kernel
+
+
+def warm_up(kernel) -> None:
+    """Call every compiled entry point once (compiles it or loads it from numba's cache)."""
+    from .params import os4_params  # noqa: PLC0415
+    params = os4_params()
+    pf = L.pack_parameters(params, Effects(), np.ones(4), np.zeros(3), 1)
+    x = np.zeros(N_STATE)
+    x[6] = 1.0
+    x[2] = 1.0
+    u = np.full(4, 5.0)
+    kernel.rk4_step(x, u, 1e-3, pf)
+    kernel.rk4_steps_hold(x, u, 1e-3, pf, 2)
+    kernel.evaluate(x, u, pf, _OUTPUT_ITER, _OUTPUT_TOL)
 
 
 class Plant:
