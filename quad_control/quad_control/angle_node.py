@@ -12,8 +12,11 @@ Subscribes
 Publishes
     motor_cmd         sensor_msgs/JointState          effort = voltage [V], rotor_1..rotor_4
     /diagnostics      refused references, stale state (safe descent), mixer saturation
+Lifecycle: managed (quad_msgs_tools.lifecycle); configure loads the design (cache), builds the
+mixer and the cascade and runs one warm-up update; active + enabled: it commands the motors.
 Parameters (ros2_ws/config/control.yaml)
-    vehicle.preset, enabled_at_start, state_timeout_s, reference_timeout_s (layer_node.py)
+    autostart, vehicle.preset, enabled_at_start, state_timeout_s, reference_timeout_s
+    (layer_node.py)
     max_attitude_ref_rad      references tilting more than this are refused (held: last good);
                               accepted ones are clamped to the paper's +-8 deg by the cascade
     max_thrust_n              thrust commands above this are refused
@@ -38,27 +41,30 @@ from quad_msgs_tools.node_utils import Freshness, Param, run_node
 
 class AngleControllerNode(LayerNode):
     LAYER = 'angle'
+    NODE_NAME = 'angle_controller'
+    EXTRA_PARAMS = [
+        Param('max_attitude_ref_rad', 0.6, 'Refuse attitude references beyond this tilt',
+              min=0.01, max=1.5),
+        Param('max_thrust_n', 40.0, 'Refuse thrust commands above this [N]', min=0.1,
+              max=1e3),
+        Param('safe_descent_thrust_fraction', 0.9,
+              'Collective of the stale-state safe descent (x hover thrust)', min=0.3,
+              max=1.0),
+        Param('rotor_scale_compensation', [0.0],
+              'Known thrust scale k_i per rotor to compensate ([0.0] = off)',
+              read_only=True),
+    ]
 
-    def __init__(self, **node_kwargs) -> None:
-        super().__init__('angle_controller', [
-            Param('max_attitude_ref_rad', 0.6, 'Refuse attitude references beyond this tilt',
-                  min=0.01, max=1.5),
-            Param('max_thrust_n', 40.0, 'Refuse thrust commands above this [N]', min=0.1,
-                  max=1e3),
-            Param('safe_descent_thrust_fraction', 0.9,
-                  'Collective of the stale-state safe descent (x hover thrust)', min=0.3,
-                  max=1.0),
-            Param('rotor_scale_compensation', [0.0],
-                  'Known thrust scale k_i per rotor to compensate ([0.0] = off)',
-                  read_only=True),
-        ], **node_kwargs)
+    def configure_layer(self) -> None:
         from quad_control.core.angle import AngleController
         from quad_control.core.mixer import Mixer
+        self.progress('building the mixer and the angle cascade')
         comp = [float(k) for k in self.cfg['rotor_scale_compensation']]
         comp_arg = comp if len(comp) == 4 else None
         self.mixer = Mixer(self.vehicle, rotor_scale_compensation=comp_arg)
         self.ctrl = AngleController(self.design.angle, self.mixer)
         self.hover_thrust_n = self.vehicle.mass_kg * self.vehicle.gravity_m_s2
+        self.ctrl.update(0.0, 0.0, 0.0, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0, self.hover_thrust_n)
         self.attitude_ref: tuple[float, float, float] | None = None
         self.thrust_n: float | None = None
         self.last_att = None  # (roll, pitch, yaw, omega) of the last imu frame
@@ -67,13 +73,12 @@ class AngleControllerNode(LayerNode):
         self.thrust_fresh = Freshness('thrust_cmd', self.cfg['reference_timeout_s'])
         self.saturated_frames = 0
         self.frames = 0
-        self.pub = self.create_publisher(JointState, topics.MOTOR_CMD, qos.SENSOR_PUB)
-        self.create_subscription(Imu, topics.IMU, self._on_imu, qos.SENSOR)
-        self.create_subscription(QuaternionStamped, topics.ATTITUDE_CMD, self._on_attitude,
-                                 qos.COMMAND)
-        self.create_subscription(WrenchStamped, topics.THRUST_CMD, self._on_thrust, qos.COMMAND)
-        self.create_timer(0.02, self._watchdog)
-        self.create_timer(1.0, self._health)
+        self.pub_motor = self.pub(JointState, topics.MOTOR_CMD, qos.SENSOR_PUB)
+        self.sub(Imu, topics.IMU, self._on_imu, qos.SENSOR)
+        self.sub(QuaternionStamped, topics.ATTITUDE_CMD, self._on_attitude, qos.COMMAND)
+        self.sub(WrenchStamped, topics.THRUST_CMD, self._on_thrust, qos.COMMAND)
+        self.timer(0.02, self._watchdog)
+        self.timer(1.0, self._health)
 
     # --- inputs --------------------------------------------------------------------------
     def _on_attitude(self, msg: QuaternionStamped) -> None:
@@ -127,7 +132,7 @@ class AngleControllerNode(LayerNode):
         res = self.ctrl.update(roll, pitch, yaw, w, *self.attitude_ref, thrust)
         self.frames += 1
         self.saturated_frames += bool(res.saturated)
-        self.pub.publish(motor_cmd_msg(msg.header.stamp, res.voltages_v))
+        self.pub_motor.publish(motor_cmd_msg(msg.header.stamp, res.voltages_v))
 
     # --- safety --------------------------------------------------------------------------
     def _watchdog(self) -> None:
@@ -154,7 +159,7 @@ class AngleControllerNode(LayerNode):
         else:
             from quad_control.core.angle import safe_descent_voltages
             u = safe_descent_voltages(self.mixer, self.hover_thrust_n, frac)
-        self.pub.publish(motor_cmd_msg(self.get_clock().now().to_msg(), u))
+        self.pub_motor.publish(motor_cmd_msg(self.get_clock().now().to_msg(), u))
 
     def _health(self) -> None:
         if self.frames:

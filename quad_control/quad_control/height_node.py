@@ -11,8 +11,10 @@ Publishes
     height/state      std_msgs/String (transient local) CHANGE, SETTLE, HOVER (IDLE before the
                                                       first reference)
     /diagnostics      refused references, stale odom, automaton transitions
+Lifecycle: managed (quad_msgs_tools.lifecycle); configure loads the design (cache) and builds
+the automaton; active + enabled: it commands the collective.
 Parameters (ros2_ws/config/control.yaml)
-    vehicle.preset, enabled_at_start, state_timeout_s, reference_timeout_s, envelope.* (layer_node)
+    autostart, vehicle.preset, enabled_at_start, state_timeout_s, reference_timeout_s, envelope.* (layer_node)
     tilt_compensation   divide the collective by cos(roll) cos(theta)
 
 With no reference yet the layer holds the height it had when enabled. The integrator is never
@@ -39,26 +41,30 @@ def world_velocity(msg: Odometry, q_wxyz) -> np.ndarray:
 
 class HeightControllerNode(LayerNode):
     LAYER = 'height'
+    NODE_NAME = 'height_controller'
+    EXTRA_PARAMS = [
+        Param('tilt_compensation', True, 'Divide the collective by cos(roll) cos(pitch)',
+              read_only=True),
+    ]
 
-    def __init__(self, **node_kwargs) -> None:
-        super().__init__('height_controller', [
-            Param('tilt_compensation', True, 'Divide the collective by cos(roll) cos(pitch)',
-                  read_only=True),
-        ], **node_kwargs)
+    def configure_layer(self) -> None:
         from quad_control.core.height import HeightAutomaton
         from quad_control.core.mixer import StaticCharacteristic
+        self.progress('building the height automaton')
         self.automaton = HeightAutomaton(self.design.height, StaticCharacteristic(self.vehicle),
                                          rate_hz=100.0,
                                          tilt_compensation=self.cfg['tilt_compensation'])
         self.z_ref: float | None = None
         self.odom_fresh = Freshness('odom', self.cfg['state_timeout_s'])
         self.n_transitions = 0
-        self.pub = self.create_publisher(WrenchStamped, topics.THRUST_CMD, qos.SENSOR_PUB)
-        self.pub_state = self.create_publisher(String, topics.state_topic('height'), qos.LATCHED)
+        self.pub_thrust = self.pub(WrenchStamped, topics.THRUST_CMD, qos.SENSOR_PUB)
+        self.pub_state = self.pub(String, topics.state_topic('height'), qos.LATCHED)
+        self.sub(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
+        self.sub(PoseStamped, topics.POSITION_REF, self._on_ref, qos.COMMAND)
+        self.timer(0.05, self._watchdog)
+
+    def activate(self) -> None:
         self.pub_state.publish(String(data=self.automaton.state_name))
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
-        self.create_subscription(PoseStamped, topics.POSITION_REF, self._on_ref, qos.COMMAND)
-        self.create_timer(0.05, self._watchdog)
 
     def _on_ref(self, msg: PoseStamped) -> None:
         try:
@@ -91,7 +97,7 @@ class HeightControllerNode(LayerNode):
         cmd.header.stamp = msg.header.stamp
         cmd.header.frame_id = topics.BODY_FRAME
         cmd.wrench.force.z = float(out.thrust_n)
-        self.pub.publish(cmd)
+        self.pub_thrust.publish(cmd)
         if len(self.automaton.transitions) != self.n_transitions:
             for tr in self.automaton.transitions[self.n_transitions:]:
                 t_s, a, b, why = tr

@@ -1,27 +1,24 @@
 """Shared plumbing of the three control-layer nodes (not a node itself).
 
-- the vehicle parameters (preset) and the controller design derived from them, once, at start;
+- managed (lifecycle) nodes: the slow work (vehicle, design or its cache) in configure;
+- the vehicle parameters (preset) and the controller design derived from them, once, in
+  configure;
 - the ``<layer>/enable`` switch (std_msgs/Bool, transient local): a disabled layer publishes
   nothing;
 - reference validation against the configured envelope (refused with a /diagnostics reason,
   the last good reference is held);
 - input staleness (node_utils.Freshness) on the node's (sim) clock, reported once per episode.
 """
-import hashlib
 import math
-import os
-from pathlib import Path
-import pickle
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
 from std_msgs.msg import Bool
 
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose
-from quad_msgs_tools.diagnostics import DiagnosticsReporter
-from quad_msgs_tools.node_utils import Freshness, Param, check_envelope, declare_parameters
+from quad_msgs_tools.lifecycle import ManagedNode
+from quad_msgs_tools.node_utils import check_envelope, Param
 
 COMMON_PARAMS = [
     Param('vehicle.preset', 'os4', 'Vehicle parameter set the gains are designed for',
@@ -40,62 +37,45 @@ COMMON_PARAMS = [
 ]
 
 
-def load_design(params):
-    """The controller design of ``params``, from an on-disk cache when the inputs are unchanged.
+def load_design(params, progress=None):
+    """The controller design of ``params`` from the one design cache (quad_control.core.
+    design_cache: memory, then disk keyed by the full parameters and the design sources; derived
+    once across processes when missing). ``progress(text)`` is told what happens."""
+    from quad_control.core.design_cache import cached_design, is_cached
+    if progress is not None:
+        progress('loading the controller design from its cache' if is_cached(params)
+                 else 'designing the controllers (python-control; cached after the first run)')
+    return cached_design(params)
 
-    The design (python-control, a numerical search) takes 3 s on a quiet machine and much more
-    when several nodes start at once; the cache key hashes the parameters and the source of every
-    module the design depends on, so a change to either re-derives the gains.
+
+class LayerNode(ManagedNode):
+    """Base of angle_controller, height_controller and position_controller.
+
+    configure: vehicle, design (cache), the ``<layer>/enable`` subscription, then the
+    subclass's ``configure_layer()``; the layer computes only while active *and* enabled.
     """
-    from quad_control.core.design import design_controllers
-    import quad_control.core as ctl_core
-    import quad_plant.core as plant_core
-    h = hashlib.sha256(repr(params).encode())
-    for pkg in (ctl_core, plant_core):
-        for f in sorted(Path(pkg.__file__).parent.glob('*.py')):
-            h.update(f.read_bytes())
-    base = os.environ.get('QUAD_CACHE_DIR') or os.path.join(
-        os.environ.get('VIRTUAL_ENV') or os.path.expanduser('~/.cache'), 'quad_cache')
-    path = Path(base) / f'design_{h.hexdigest()[:24]}.pkl'
-    try:
-        with open(path, 'rb') as f:
-            return pickle.load(f)
-    except Exception:  # noqa: BLE001 - missing or unreadable cache: derive again
-        pass
-    design = design_controllers(params)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f'.{os.getpid()}.tmp')
-        with open(tmp, 'wb') as f:
-            pickle.dump(design, f)
-        os.replace(tmp, path)
-    except OSError:
-        pass
-    return design
-
-
-class LayerNode(Node):
-    """Base of angle_controller, height_controller and position_controller."""
 
     LAYER = ''
+    EXTRA_PARAMS: list[Param] = []
 
-    def __init__(self, name: str, extra_params: list[Param], **node_kwargs) -> None:
-        super().__init__(name, **node_kwargs)
-        self.cfg = declare_parameters(self, COMMON_PARAMS + extra_params)
+    @classmethod
+    def params_spec(cls) -> list[Param]:
+        return COMMON_PARAMS + list(cls.EXTRA_PARAMS)
+
+    def configure(self) -> None:
         from quad_plant.core import params as vehicle_sets
         self.vehicle = getattr(vehicle_sets, f'{self.cfg["vehicle.preset"]}_params')()
-        self.design = load_design(self.vehicle)
+        self.design = load_design(self.vehicle, self.progress)
         self.enabled = bool(self.cfg['enabled_at_start'])
-        self.diag = DiagnosticsReporter(self)
-        self.create_subscription(Bool, topics.enable_topic(self.LAYER), self._on_enable,
-                                 qos.LATCHED)
-        self.get_logger().info(f'{self.LAYER} layer ready ({self.cfg["vehicle.preset"]} design, '
-                               f'{"enabled" if self.enabled else "disabled"})')
+        self.sub(Bool, topics.enable_topic(self.LAYER), self._on_enable, qos.LATCHED)
+        self.configure_layer()
+        self.get_logger().info(f'{self.LAYER} layer configured ({self.cfg["vehicle.preset"]} '
+                               f'design, {"enabled" if self.enabled else "disabled"})')
+
+    def configure_layer(self) -> None:
+        """Subclass set-up: controllers, publishers, subscriptions, timers."""
 
     # --- helpers ---------------------------------------------------------------------------
-    def now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
-
     def _on_enable(self, msg: Bool) -> None:
         if bool(msg.data) == self.enabled:
             return

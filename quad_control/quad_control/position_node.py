@@ -10,8 +10,10 @@ Publishes
     attitude_cmd      geometry_msgs/QuaternionStamped roll/pitch references (clamped +-8 deg),
                                                       yaw reference passed through
     /diagnostics      refused references, stale odom, time saturated at the 8 deg clamp
+Lifecycle: managed (quad_msgs_tools.lifecycle); configure loads the design (cache) and builds
+the PDT1; active + enabled: it commands the attitude.
 Parameters (ros2_ws/config/control.yaml)
-    vehicle.preset, enabled_at_start, state_timeout_s, reference_timeout_s, envelope.* (layer_node)
+    autostart, vehicle.preset, enabled_at_start, state_timeout_s, reference_timeout_s, envelope.* (layer_node)
 
 With no reference yet the layer holds the position and yaw it had when enabled. The derivative
 filter restarts at the measured position on every enable (no derivative kick).
@@ -29,20 +31,21 @@ from quad_msgs_tools.node_utils import Freshness, run_node
 
 class PositionControllerNode(LayerNode):
     LAYER = 'position'
+    NODE_NAME = 'position_controller'
 
-    def __init__(self, **node_kwargs) -> None:
-        super().__init__('position_controller', [], **node_kwargs)
+    def configure_layer(self) -> None:
         from quad_control.core.position import PositionPDT1
+        self.progress('building the PDT1 position layer')
         self.pdt1 = PositionPDT1(self.design.position, rate_hz=100.0)
         self.ref: tuple[float, float, float] | None = None
         self.odom_fresh = Freshness('odom', self.cfg['state_timeout_s'])
         self.ticks = 0
         self.saturated_ticks = 0
-        self.pub = self.create_publisher(QuaternionStamped, topics.ATTITUDE_CMD, qos.SENSOR_PUB)
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
-        self.create_subscription(PoseStamped, topics.POSITION_REF, self._on_ref, qos.COMMAND)
-        self.create_timer(0.05, self._watchdog)
-        self.create_timer(1.0, self._health)
+        self.pub_att = self.pub(QuaternionStamped, topics.ATTITUDE_CMD, qos.SENSOR_PUB)
+        self.sub(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
+        self.sub(PoseStamped, topics.POSITION_REF, self._on_ref, qos.COMMAND)
+        self.timer(0.05, self._watchdog)
+        self.timer(1.0, self._health)
         self._reset_filter = True
 
     def _on_ref(self, msg: PoseStamped) -> None:
@@ -83,7 +86,7 @@ class PositionControllerNode(LayerNode):
         cmd.header.frame_id = topics.WORLD_FRAME
         cmd.quaternion = quat_to_msg(quat_from_euler(out.roll_ref_rad, out.pitch_ref_rad,
                                                      out.yaw_ref_rad))
-        self.pub.publish(cmd)
+        self.pub_att.publish(cmd)
 
     def _watchdog(self) -> None:
         if self.odom_fresh.check(self.now_s()) and self.enabled:

@@ -4,16 +4,18 @@
 is a YAML mapping ``{files: [params.yaml, ...], params: {name: value}}``. Each node module
 exposes ``NODE_CLASS``, a Node subclass whose ``__init__(**node_kwargs)`` forwards the keyword
 arguments to ``Node.__init__``. A node with a ``run(executor)`` method (plant_sim, which paces
-simulation time) drives the shared executor; otherwise the executor spins.
+simulation time) drives the shared executor; otherwise the executor spins. Managed nodes with
+``autostart`` (the default) configure and activate at once; with ``autostart:=false`` the graph
+runner's lifecycle manager drives them through their lifecycle services (the same sequence as
+for separate processes). The process ends when every managed node is shut down (or on a signal).
 """
 import argparse
 import importlib
-import os
 import sys
 
 import yaml
 
-from quad_msgs_tools.node_utils import STOP, ConfigError, spin_until_stopped
+from quad_msgs_tools.node_utils import ConfigError, spin_until_stopped, STOP
 
 
 def _cli_args(namespace: str, spec: dict) -> list[str]:
@@ -31,7 +33,9 @@ def _cli_args(namespace: str, spec: dict) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
+
+    from quad_msgs_tools.lifecycle import all_finalized, autostart_all, make_executor
     ap = argparse.ArgumentParser(prog='compose')
     ap.add_argument('--namespace', default='/quad')
     ap.add_argument('--node', nargs=3, action='append', default=[],
@@ -43,25 +47,24 @@ def main(argv: list[str] | None = None) -> int:
     nodes = []
     code = 0
     try:
-        if os.environ.get('QUAD_EXECUTOR', 'events') == 'events':
-            from rclpy.experimental import EventsExecutor
-            executor = EventsExecutor()
-        else:
-            executor = SingleThreadedExecutor()
+        executor = make_executor()
         for module, _name, spec in args.node:
             cls = importlib.import_module(module).NODE_CLASS
             node = cls(cli_args=_cli_args(args.namespace, yaml.safe_load(spec) or {}))
             nodes.append(node)
             executor.add_node(node)
+        autostart_all(nodes)      # nodes started with autostart:=false wait for the manager
         driver = next((n for n in nodes if hasattr(n, 'run')), None)
-        if driver is not None and hasattr(driver, 'min_callbacks_per_frame'):
-            # One executor serves every node: when the plant falls behind it must still serve
-            # about two callbacks per node per frame (imu/odom/clock/timers), or the executive's
-            # timers and services starve while the 500 Hz loop runs on.
-            driver.min_callbacks_per_frame = max(driver.min_callbacks_per_frame, 2 * len(nodes))
+        if driver is not None:
+            if hasattr(driver, 'min_callbacks_per_frame'):
+                # One executor serves every node: when the plant falls behind it must still
+                # serve about two callbacks per node per frame (imu/odom/clock/timers), or the
+                # executive's timers and services starve while the 500 Hz loop runs on.
+                driver.min_callbacks_per_frame = max(driver.min_callbacks_per_frame,
+                                                     2 * len(nodes))
             driver.run(executor)
         else:
-            spin_until_stopped(executor)
+            spin_until_stopped(executor, until=lambda: all_finalized(nodes))
     except ConfigError as exc:
         print(f'ERROR: {exc}', file=sys.stderr)
         code = 2

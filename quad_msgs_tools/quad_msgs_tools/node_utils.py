@@ -6,7 +6,6 @@ through ``run_node`` so SIGINT and SIGTERM both end the process with exit code 0
 """
 from dataclasses import dataclass
 import math
-import os
 import signal
 import sys
 import threading
@@ -16,7 +15,7 @@ from typing import Any, Callable, Sequence
 import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -136,9 +135,10 @@ def stop_requested() -> bool:
     return STOP.is_set()
 
 
-def spin_until_stopped(executor, slice_sec: float = 0.1) -> None:
-    """Spin ``executor`` in short slices until SIGINT/SIGTERM."""
-    while not STOP.is_set():
+def spin_until_stopped(executor, slice_sec: float = 0.1,
+                       until: Callable[[], bool] | None = None) -> None:
+    """Spin ``executor`` in short slices until SIGINT/SIGTERM (or ``until()`` is true)."""
+    while not STOP.is_set() and not (until is not None and until()):
         executor.spin_once(timeout_sec=slice_sec)
 
 
@@ -146,29 +146,29 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
              spin: Callable[[Node, Any], None] | None = None, executor_kind: str = '') -> int:
     """Jazzy main idiom: init, spin, exit 0 on SIGINT/SIGTERM, exit 2 on a refused parameter.
 
-    ``spin(node, executor)`` replaces ``executor.spin()`` for nodes that run their own loop
-    (the plant paces its integration and serves callbacks in between).
+    A managed node (quad_msgs_tools.lifecycle.ManagedNode) with ``autostart`` true (a node
+    started by hand) is configured and activated here; with ``autostart:=false`` it waits for
+    the graph's lifecycle manager. The process ends when the node is shut down (finalized).
+    ``spin(node, executor)`` replaces the spin loop for nodes that run their own loop (the plant
+    paces its integration and serves callbacks in between).
     ``executor_kind`` 'events' (the default) spins with rclpy's EventsExecutor: a callback costs
     ~30 us instead of ~190 us with the SingleThreadedExecutor, which matters for every node on
     the 500/100 Hz streams on two cores; 'single' takes the SingleThreadedExecutor (the
     recorder needs it: the EventsExecutor cannot take raw subscriptions in rclpy 7.1.6).
     ``QUAD_EXECUTOR`` in the environment overrides both.
     """
+    from quad_msgs_tools.lifecycle import all_finalized, autostart_all, make_executor
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     STOP.install()
     node = None
     code = 0
     try:
         node = make_node()
-        kind = os.environ.get('QUAD_EXECUTOR') or executor_kind or 'events'
-        if kind == 'events':
-            from rclpy.experimental import EventsExecutor
-            executor = EventsExecutor()
-        else:
-            executor = SingleThreadedExecutor()
+        autostart_all([node])
+        executor = make_executor(executor_kind)
         executor.add_node(node)
         if spin is None:
-            spin_until_stopped(executor)
+            spin_until_stopped(executor, until=lambda: all_finalized([node]))
         else:
             spin(node, executor)
     except ConfigError as exc:

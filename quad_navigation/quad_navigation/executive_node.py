@@ -48,16 +48,18 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, QuaternionStamped, TwistStamped, WrenchStamped
+from lifecycle_msgs.msg import TransitionEvent
+from lifecycle_msgs.srv import GetState
 from nav_msgs.msg import Odometry, Path
-from rclpy.node import Node
+from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose, pose_msg
-from quad_msgs_tools.diagnostics import DiagnosticsReporter
-from quad_msgs_tools.node_utils import check_envelope, declare_parameters, Param, run_node
+from quad_msgs_tools.lifecycle import ManagedNode, STATE_LABELS
+from quad_msgs_tools.node_utils import check_envelope, Param, run_node
 from quad_navigation.core.executive import (Event, Executive, LAYERS, layer_enables, Mode,
                                             PositionRequest, PositionSequencer)
 from quad_navigation.core.fly_by_wire import (apply_deadband, FlyByWire, FlyByWireConfig,
@@ -74,9 +76,11 @@ LOOP_OPEN_LOOP = ('LIFT_OFF', 'SPIN', 'SPINNING', 'COUNTER_SPIN')
 #: looping/state values that mean the closed loop (angle + height) must come back on.
 LOOP_CLOSED_LOOP = ('CONTROL_ACTIVATION', 'ABORTED')
 
-PARAMS = [
+_PARAMS = [
     Param('vehicle.preset', 'os4', 'Vehicle set (mass for the last-resort thrust)',
           read_only=True, choices=('os4', 'hummingbird')),
+    Param('takeoff_nodes', ['angle_controller', 'height_controller', 'position_controller'],
+          'Managed nodes that must be active (lifecycle) before a take-off', read_only=True),
     Param('rate_hz', 50.0, 'Executive tick rate, sim time [Hz]', min=5.0, max=200.0,
           read_only=True),
     Param('odom_timeout_s', 0.2, 'No odom for this long (sim) -> stale -> FAILSAFE [s]',
@@ -132,12 +136,14 @@ PARAMS = [
 ]
 
 
-class ExecutiveNode(Node):
+class ExecutiveNode(ManagedNode):
     """Thin wrapper: operator inputs -> Events; modes -> layer enables and references."""
 
-    def __init__(self, **node_kwargs) -> None:
-        super().__init__('executive', **node_kwargs)
-        c = self.cfg = declare_parameters(self, PARAMS)
+    NODE_NAME = 'executive'
+    PARAMS = _PARAMS
+
+    def configure(self) -> None:
+        c = self.cfg
         from quad_plant.core import params as vehicle_sets
         vehicle = getattr(vehicle_sets, f'{c["vehicle.preset"]}_params')()
         self.weight_n = vehicle.mass_kg * vehicle.gravity_m_s2
@@ -174,28 +180,23 @@ class ExecutiveNode(Node):
         self.fs_was_stale = False
         self.label = ''
         self.enables: dict[str, bool | None] = {name: None for name in LAYERS}
-        self.diag = DiagnosticsReporter(self)
 
-        self.pub_mode = self.create_publisher(String, topics.MODE, qos.LATCHED)
-        self.pub_enable = {name: self.create_publisher(Bool, topics.enable_topic(name),
-                                                       qos.LATCHED) for name in LAYERS}
-        self.pub_ref = self.create_publisher(PoseStamped, topics.POSITION_REF, qos.COMMAND)
-        self.pub_vel = self.create_publisher(TwistStamped, topics.VELOCITY_REF, qos.COMMAND)
-        self.pub_att = self.create_publisher(QuaternionStamped, topics.ATTITUDE_CMD,
-                                             qos.COMMAND)
-        self.pub_thrust = self.create_publisher(WrenchStamped, topics.THRUST_CMD, qos.COMMAND)
+        self.pub_mode = self.pub(String, topics.MODE, qos.LATCHED)
+        self.pub_enable = {name: self.pub(Bool, topics.enable_topic(name), qos.LATCHED)
+                           for name in LAYERS}
+        self.pub_ref = self.pub(PoseStamped, topics.POSITION_REF, qos.COMMAND)
+        self.pub_vel = self.pub(TwistStamped, topics.VELOCITY_REF, qos.COMMAND)
+        self.pub_att = self.pub(QuaternionStamped, topics.ATTITUDE_CMD, qos.COMMAND)
+        self.pub_thrust = self.pub(WrenchStamped, topics.THRUST_CMD, qos.COMMAND)
 
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
-        self.create_subscription(String, topics.state_topic('height'), self._on_height,
-                                 qos.LATCHED)
-        self.create_subscription(String, topics.state_topic('navigation'), self._on_nav,
-                                 qos.LATCHED)
-        self.create_subscription(String, topics.state_topic('looping'), self._on_loop,
-                                 qos.LATCHED)
-        self.create_subscription(Path, topics.PLANNED_PATH, self._on_plan, qos.LATCHED)
-        self.create_subscription(PoseStamped, topics.GOAL_POSE, self._on_goal, qos.COMMAND)
+        self.sub(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
+        self.sub(String, topics.state_topic('height'), self._on_height, qos.LATCHED)
+        self.sub(String, topics.state_topic('navigation'), self._on_nav, qos.LATCHED)
+        self.sub(String, topics.state_topic('looping'), self._on_loop, qos.LATCHED)
+        self.sub(Path, topics.PLANNED_PATH, self._on_plan, qos.LATCHED)
+        self.sub(PoseStamped, topics.GOAL_POSE, self._on_goal, qos.COMMAND)
         if c['joy.enabled']:
-            self.create_subscription(Joy, topics.JOY, self._on_joy, qos.COMMAND)
+            self.sub(Joy, topics.JOY, self._on_joy, qos.COMMAND)
         services = {
             topics.SRV_TAKEOFF: self._srv_takeoff,
             topics.SRV_LAND: lambda: self._request(Event.LAND),
@@ -206,15 +207,32 @@ class ExecutiveNode(Node):
             topics.SRV_FAILSAFE: lambda: self._request(Event.FAILSAFE),
         }
         for name, fn in services.items():
-            self.create_service(Trigger, name, self._trigger(name, fn))
+            self.service(Trigger, name, self._trigger(name, fn), inactive=self._inactive)
+        self.timer(1.0 / c['rate_hz'], self._tick)
+        # lifecycle states of the layers take-off needs: transition events + a 1 Hz wall-clock
+        # poll of get_state (sim time may be held at 0 while the graph comes up)
+        self.node_states: dict[str, str] = {n: 'unknown' for n in c['takeoff_nodes']}
+        self._state_pending: set[str] = set()
+        self._state_clients = {n: self.client(GetState, f'{n}/get_state')
+                               for n in c['takeoff_nodes']}
+        for n in c['takeoff_nodes']:
+            self.sub(TransitionEvent, f'{n}/transition_event',
+                     lambda m, n=n: self._on_transition_event(n, m), 10)
+        self.timer(1.0, self._poll_node_states, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def activate(self) -> None:
+        self.enables = {name: None for name in LAYERS}   # publish every enable again
+        self.label = ''
         self._apply_outputs()
-        self.create_timer(1.0 / c['rate_hz'], self._tick)
-        self.get_logger().info(f'executive ready in {self.label}')
+        self._poll_node_states()
+        self.get_logger().info(f'executive active in {self.label}')
+
+    def _inactive(self, request, response):
+        response.success = False
+        response.message = 'the executive is not active (lifecycle)'
+        return response
 
     # --- helpers ---------------------------------------------------------------------------
-    def now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
-
     def _trigger(self, name, fn):
         def cb(request, response):
             ok, message = fn()
@@ -390,12 +408,12 @@ class ExecutiveNode(Node):
 
     def _on_nav(self, msg: String) -> None:
         self.nav_state = msg.data
-        if self.exe.mode is Mode.TRAJECTORY and msg.data == 'DONE':
+        if self.active and self.exe.mode is Mode.TRAJECTORY and msg.data == 'DONE':
             self._request(Event.MISSION_DONE)
 
     def _on_loop(self, msg: String) -> None:
         self.loop_state = msg.data
-        if self.exe.mode is not Mode.LOOPING:
+        if not self.active or self.exe.mode is not Mode.LOOPING:
             return
         if msg.data == 'DONE':
             self._request(Event.LOOP_DONE)
@@ -468,14 +486,35 @@ class ExecutiveNode(Node):
     # --- services --------------------------------------------------------------------------
     def _srv_takeoff(self) -> tuple[bool, str]:
         if self.exe.mode is Mode.LANDED:
-            missing = [name for name in ('angle', 'height', 'position')
-                       if self.pub_enable[name].get_subscription_count() == 0]
+            missing = [f'{n} ({self.node_states.get(n, "unknown")})'
+                       for n in self.cfg['takeoff_nodes']
+                       if self.node_states.get(n) != 'active']
             if not missing and not self.height_state:
-                missing = ['height (no height/state yet)']
+                missing = ['height_controller (no height/state yet)']
             if missing:
                 return self._refuse(Event.TAKEOFF.value,
-                                    f'control layers not running: {", ".join(missing)}')
+                                    f'control layers not active: {", ".join(missing)}')
         return self._request(Event.TAKEOFF, state_fresh=self._fresh())
+
+    # --- lifecycle states of the nodes the executive needs ---------------------------------
+    def _on_transition_event(self, node: str, msg: TransitionEvent) -> None:
+        self.node_states[node] = STATE_LABELS.get(msg.goal_state.id, msg.goal_state.label)
+
+    def _poll_node_states(self) -> None:
+        """Ask every needed node for its lifecycle state (answers update node_states)."""
+        for n, cli in self._state_clients.items():
+            if n in self._state_pending or not cli.service_is_ready():
+                if not cli.service_is_ready():
+                    self.node_states[n] = 'unknown'
+                continue
+            fut = cli.call_async(GetState.Request())
+            self._state_pending.add(n)
+
+            def done(f, n=n):
+                self._state_pending.discard(n)
+                if f.exception() is None and f.result() is not None:
+                    self.node_states[n] = f.result().current_state.label
+            fut.add_done_callback(done)
 
     def _srv_flip(self) -> tuple[bool, str]:
         z = self._current_pose()[2] if self.odom is not None else 0.0

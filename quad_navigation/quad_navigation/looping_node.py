@@ -33,19 +33,18 @@ import math
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry
 import numpy as np
-from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool, String
 
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import motor_cmd_msg, quat_from_msg, stamp_to_ns
-from quad_msgs_tools.diagnostics import DiagnosticsReporter
-from quad_msgs_tools.node_utils import declare_parameters, Param, run_node
+from quad_msgs_tools.lifecycle import ManagedNode
+from quad_msgs_tools.node_utils import Param, run_node
 from quad_navigation.core.looping import (LoopEvent, LoopingAutomaton, LoopingConfig,
                                           LoopState, tau1_with_lag)
 from quad_navigation.node_common import OdomSample, parse_odom, rotation_matrix
 
-PARAMS = [
+_PARAMS = [
     Param('vehicle.preset', 'os4', 'Vehicle set tau_1 is computed from', read_only=True,
           choices=('os4', 'hummingbird')),
     Param('flip_rate_rad_s', 4.0 * math.pi, 'Target flip rate Omega_flip [rad/s]', min=1.0,
@@ -70,12 +69,14 @@ PARAMS = [
 ]
 
 
-class LoopingNode(Node):
+class LoopingNode(ManagedNode):
     """Thin wrapper: enable -> request, imu -> update -> motor_cmd, state -> looping/state."""
 
-    def __init__(self, **node_kwargs) -> None:
-        super().__init__('looping', **node_kwargs)
-        c = self.cfg = declare_parameters(self, PARAMS)
+    NODE_NAME = 'looping'
+    PARAMS = _PARAMS
+
+    def configure(self) -> None:
+        c = self.cfg
         from quad_plant.core import params as vehicle_sets
         from quad_plant.core.trim import hover_trim, propulsion_linearization
         v = getattr(vehicle_sets, f'{c["vehicle.preset"]}_params')()
@@ -99,21 +100,26 @@ class LoopingNode(Node):
         self.imu_sub = None
         self.state = ''
         self.peak_rate = 0.0
-        self.diag = DiagnosticsReporter(self)
-        self.pub_motor = self.create_publisher(JointState, topics.MOTOR_CMD, qos.COMMAND)
-        self.pub_state = self.create_publisher(String, topics.state_topic('looping'),
-                                               qos.LATCHED)
-        self._set_state('DORMANT')
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
-        self.create_subscription(String, topics.state_topic('height'), self._on_height,
-                                 qos.LATCHED)
-        self.create_subscription(Bool, topics.enable_topic('looping'), self._on_enable,
-                                 qos.LATCHED)
-        self.get_logger().info(f'looping ready: tau_1 = {tau1 * 1e3:.1f} ms '
+        self.pub_motor = self.pub(JointState, topics.MOTOR_CMD, qos.COMMAND)
+        self.pub_state = self.pub(String, topics.state_topic('looping'), qos.LATCHED)
+        self.sub(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
+        self.sub(String, topics.state_topic('height'), self._on_height, qos.LATCHED)
+        self.sub(Bool, topics.enable_topic('looping'), self._on_enable, qos.LATCHED)
+        self.get_logger().info(f'looping configured: tau_1 = {tau1 * 1e3:.1f} ms '
                                f'(tau_m {tau_m * 1e3:.0f} ms), U_max {v.u_max_v:g} V')
 
-    def now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+    def activate(self) -> None:
+        self.state = ''
+        self._set_state('DORMANT')
+
+    def deactivate(self) -> None:
+        self._drop_imu()
+        self.enabled = False
+
+    def _drop_imu(self) -> None:
+        if self.imu_sub is not None:
+            self.destroy_subscription(self.imu_sub)
+            self.imu_sub = None
 
     def _set_state(self, state: str) -> None:
         if state != self.state:
@@ -140,9 +146,7 @@ class LoopingNode(Node):
             self.imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, qos.SENSOR)
             self.get_logger().info('looping enabled: imu subscribed')
             return
-        if self.imu_sub is not None:
-            self.destroy_subscription(self.imu_sub)
-            self.imu_sub = None
+        self._drop_imu()
         if self.automaton.active:
             self.diag.report(DiagnosticStatus.WARN, f'disabled during '
                              f'{self.automaton.state.value}: flip abandoned', name='flip')

@@ -36,19 +36,18 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, QuaternionStamped, TwistStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
-from rclpy.node import Node
 from std_msgs.msg import Bool, String
 
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose, pose_msg
-from quad_msgs_tools.diagnostics import DiagnosticsReporter
-from quad_msgs_tools.node_utils import declare_parameters, Param, run_node
+from quad_msgs_tools.lifecycle import ManagedNode
+from quad_msgs_tools.node_utils import Param, run_node
 from quad_navigation.core.fly_by_wire import (FlyByWireConfig, velocity_controller,
                                               world_to_yaw_frame)
 from quad_navigation.core.mission import MissionTracker, MissionVariant, prepare_mission
 from quad_navigation.node_common import attitude_cmd_msg, Freshness, OdomSample, parse_odom
 
-PARAMS = [
+_PARAMS = [
     Param('variant', 'lqt', 'lqt: track the Ho-Cook plan; lqt_star: the straight legs',
           choices=('lqt', 'lqt_star')),
     Param('v_nom_m_s', 1.0, 'Planner nominal speed (chord-length timing) [m/s]', min=0.05,
@@ -75,12 +74,14 @@ PARAMS = [
 ]
 
 
-class NavigationNode(Node):
+class NavigationNode(ManagedNode):
     """Thin wrapper around prepare_mission / MissionTracker / velocity_controller."""
 
-    def __init__(self, **node_kwargs) -> None:
-        super().__init__('navigation', **node_kwargs)
-        c = self.cfg = declare_parameters(self, PARAMS)
+    NODE_NAME = 'navigation'
+    PARAMS = _PARAMS
+
+    def configure(self) -> None:
+        c = self.cfg
         self.fbw_cfg = FlyByWireConfig(k_v_rad_per_m_s=c['k_v_rad_per_m_s'],
                                        tilt_limit_rad=math.radians(c['tilt_limit_deg']))
         self.enabled = False
@@ -97,26 +98,24 @@ class NavigationNode(Node):
         self.odom_fresh = Freshness('odom', c['state_timeout_s'])
         self.ticks = 0
         self.saturated_ticks = 0
-        self.diag = DiagnosticsReporter(self)
-        self.pub_att = self.create_publisher(QuaternionStamped, topics.ATTITUDE_CMD,
-                                             qos.COMMAND)
-        self.pub_path = self.create_publisher(Path, topics.PLANNED_PATH, qos.LATCHED)
-        self.pub_state = self.create_publisher(String, topics.state_topic('navigation'),
-                                               qos.LATCHED)
-        self._set_state('IDLE')
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
-        self.create_subscription(Path, topics.WAYPOINTS, self._on_waypoints, qos.COMMAND)
-        self.create_subscription(String, topics.MODE, self._on_mode, qos.LATCHED)
-        self.create_subscription(Bool, topics.enable_topic('navigation'), self._on_enable,
-                                 qos.LATCHED)
-        self.create_subscription(TwistStamped, topics.VELOCITY_REF, self._on_vel, qos.COMMAND)
-        self.create_subscription(PoseStamped, topics.POSITION_REF, self._on_ref, qos.COMMAND)
-        self.create_timer(0.05, self._watchdog)
-        self.create_timer(1.0, self._health)
-        self.get_logger().info(f'navigation ready (variant {c["variant"]})')
+        self.pub_att = self.pub(QuaternionStamped, topics.ATTITUDE_CMD, qos.COMMAND)
+        self.pub_path = self.pub(Path, topics.PLANNED_PATH, qos.LATCHED)
+        self.pub_state = self.pub(String, topics.state_topic('navigation'), qos.LATCHED)
+        self.sub(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
+        self.sub(Path, topics.WAYPOINTS, self._on_waypoints, qos.COMMAND)
+        self.sub(String, topics.MODE, self._on_mode, qos.LATCHED)
+        self.sub(Bool, topics.enable_topic('navigation'), self._on_enable, qos.LATCHED)
+        self.sub(TwistStamped, topics.VELOCITY_REF, self._on_vel, qos.COMMAND)
+        self.sub(PoseStamped, topics.POSITION_REF, self._on_ref, qos.COMMAND)
+        self.timer(0.05, self._watchdog)
+        self.timer(1.0, self._health)
+        self.progress('planner and LQT warm-up')
+        prepare_mission(np.array([[0.0, 0.0], [1.0, 0.0]]), variant=MissionVariant.LQT)
+        self.get_logger().info(f'navigation configured (variant {c["variant"]})')
 
-    def now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+    def activate(self) -> None:
+        self.state = ''
+        self._set_state('IDLE')
 
     def _set_state(self, state: str) -> None:
         if state != self.state:

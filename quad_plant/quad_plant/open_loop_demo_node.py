@@ -30,18 +30,20 @@ class Done(Exception):
     """The profile has ended."""
 
 
+PARAMS = [
+    Param('hover_voltage_v', -1.0, 'Hover voltage (-1 = trim of the preset)', min=-1.0,
+          max=12.0),
+    Param('pulse_start_s', 2.0, 'Imbalance pulse start, sim time [s]', min=0.0),
+    Param('pulse_duration_s', 0.1, 'Imbalance pulse length [s]', min=0.0, max=5.0),
+    Param('pulse_delta_v', 0.5, 'Voltage added to rotors 1 and 2 [V]', min=-6.0, max=6.0),
+    Param('duration_s', 4.0, 'Demo length, sim time [s]', min=0.1, max=600.0),
+]
+
+
 class OpenLoopDemo(Node):
     def __init__(self, **node_kwargs) -> None:
         super().__init__('open_loop_demo', **node_kwargs)
-        v = declare_parameters(self, [
-            Param('hover_voltage_v', -1.0, 'Hover voltage (-1 = trim of the preset)', min=-1.0,
-                  max=12.0),
-            Param('pulse_start_s', 2.0, 'Imbalance pulse start, sim time [s]', min=0.0),
-            Param('pulse_duration_s', 0.1, 'Imbalance pulse length [s]', min=0.0, max=5.0),
-            Param('pulse_delta_v', 0.5, 'Voltage added to rotors 1 and 2 [V]', min=-6.0,
-                  max=6.0),
-            Param('duration_s', 4.0, 'Demo length, sim time [s]', min=0.1, max=600.0),
-        ])
+        v = declare_parameters(self, PARAMS)
         self.cfg = v
         u_h = v['hover_voltage_v']
         if u_h < 0.0:

@@ -1,4 +1,9 @@
-"""plant_sim: the nonlinear quadrotor plant as a ROS 2 node; it owns simulation time.
+"""plant_sim: the nonlinear quadrotor plant as a ROS 2 (managed) node; it owns simulation time.
+
+Lifecycle (quad_msgs_tools.lifecycle): configure builds the vehicle and the plant, compiles the
+numba kernel (or loads numba's cache) and runs a warm-up step; activate starts publishing the
+state at t = 0; sim time starts when the node is active and ``hold_sim_time`` is false (the
+graph's lifecycle manager sets it false once every node is active). Deactivate pauses time.
 
 Publishes
     /clock               rosgraph_msgs/Clock        every ``clock_period_s`` of sim time
@@ -26,6 +31,9 @@ Parameters (ros2_ws/config/plant.yaml; all read-only after start)
     lockstep, lockstep_timeout_s after each imu frame, wait (bounded, wall time) for the motor
                                  command computed from it before integrating on
     diagnostics_period_s         sim-time period of the health summary
+    hold_sim_time                hold sim time at its start value (publishing the state) until
+                                 set false (the graph runner releases it; released once)
+    autostart                    configure + activate at start (default true: a hand start)
 
 Invalid commands (NaN/Inf, wrong entry count, unknown names) are refused and reported; voltages
 outside [0, U_max] are clamped and counted. The node never dies on bad input. SIGINT and SIGTERM
@@ -39,15 +47,13 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import ns_to_stamp, parse_motor_cmd, quat_to_msg, stamp_to_ns
-from quad_msgs_tools.diagnostics import DiagnosticsReporter
-from quad_msgs_tools.node_utils import (ConfigError, Param, declare_parameters, run_node,
-                                        stop_requested)
+from quad_msgs_tools.lifecycle import ManagedNode
+from quad_msgs_tools.node_utils import ConfigError, Param, run_node, stop_requested
 from quad_plant.core import state as st
 from quad_plant.core.params import Effects, VehicleParams, hummingbird_params, os4_params
 from quad_plant.core.plant import Plant
@@ -109,6 +115,9 @@ def _params_spec() -> list[Param]:
               max=1000, read_only=True),
         Param('diagnostics_period_s', 1.0, 'Health summary period, sim time [s]', min=0.05,
               max=60.0),
+        Param('hold_sim_time', False,
+              'Hold sim time (publishing the state) until set false; the graph runner releases '
+              'it once every node is active'),
     ]
     for f in dataclasses.fields(Effects):
         spec.append(Param(f'effects.{f.name}', True, f'Plant effect on/off: {f.name}',
@@ -116,13 +125,19 @@ def _params_spec() -> list[Param]:
     return spec
 
 
-class PlantSim(Node):
+class PlantSim(ManagedNode):
     """Thin wrapper: parameters -> Plant, a paced integration loop, msgs in and out."""
 
-    def __init__(self, **node_kwargs) -> None:
-        super().__init__('plant_sim', **node_kwargs)
-        v = declare_parameters(self, _params_spec())
-        self.cfg = v
+    NODE_NAME = 'plant_sim'
+    #: callbacks served per frame when behind schedule (compose raises it: one executor for all)
+    min_callbacks_per_frame = 1
+
+    @classmethod
+    def params_spec(cls) -> list[Param]:
+        return _params_spec()
+
+    def configure(self) -> None:
+        v = self.cfg
         self.params = self._vehicle(v)
         try:
             effects = Effects(**{f.name: bool(v[f'effects.{f.name}'])
@@ -135,9 +150,14 @@ class PlantSim(Node):
         pos = [float(x) for x in v['initial.position_m']]
         if len(pos) != 3 or not all(math.isfinite(x) for x in pos) or pos[2] < 0.0:
             raise ConfigError("parameter 'initial.position_m': needs [x, y, z] with z >= 0")
+        self.progress('compiling the plant kernel (numba; loaded from its cache after the '
+                      'first run)')
         self.plant = Plant(self.params, effects=effects, rotor_scale=tuple(scale))
+        self.progress('warm-up step')
         self.x = self.plant.initial_state(position_m=pos, yaw_rad=float(v['initial.yaw_rad']),
                                           rotors_at_hover=bool(v['initial.rotors_at_hover']))
+        self.plant.step(self.x, np.zeros(4), float(v['integration_dt_s']))
+        self.plant.outputs(self.x, np.zeros(4))
         self.dt_s = float(v['integration_dt_s'])
         self.rtf = float(v['real_time_factor'])
         self.steps_per_imu = max(1, round(1.0 / (v['imu_rate_hz'] * self.dt_s)))
@@ -153,17 +173,24 @@ class PlantSim(Node):
         self.latency_ms: deque = deque(maxlen=5000)
         self.imu_wall: dict[int, float] = {}
         self.awaiting_stamp: int | None = None
-        self.min_callbacks_per_frame = int(v['min_callbacks_per_frame'])
+        self.min_callbacks_per_frame = max(self.min_callbacks_per_frame,
+                                           int(v['min_callbacks_per_frame']))
+        self.sim_started = False
+        self.wall_start: float | None = None
 
-        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
-        self.pub_imu = self.create_publisher(Imu, topics.IMU, qos.SENSOR)
-        self.pub_odom = self.create_publisher(Odometry, topics.ODOM, qos.SENSOR_PUB)
-        self.pub_rotor = self.create_publisher(JointState, topics.ROTOR_STATE, qos.SENSOR_PUB)
-        self.create_subscription(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.COMMAND)
-        self.diag = DiagnosticsReporter(self)
+        self.pub_clock = self.pub(Clock, topics.CLOCK, qos.CLOCK)
+        self.pub_imu = self.pub(Imu, topics.IMU, qos.SENSOR)
+        self.pub_odom = self.pub(Odometry, topics.ODOM, qos.SENSOR_PUB)
+        self.pub_rotor = self.pub(JointState, topics.ROTOR_STATE, qos.SENSOR_PUB)
+        self.sub(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.COMMAND)
         self.get_logger().info(
             f'plant_sim: {v["vehicle.preset"]} set, hover at {self._hover_v():.3f} V, '
             f'rtf {self.rtf:g}, dt {self.dt_s * 1e3:g} ms, start {pos}')
+
+    def activate(self) -> None:
+        self._publish_clock()
+        self._publish_imu()
+        self._publish_odom()
 
     # --- configuration -------------------------------------------------------------------
     def _vehicle(self, v) -> VehicleParams:
@@ -217,15 +244,49 @@ class PlantSim(Node):
             self.awaiting_stamp = None
 
     # --- the paced loop ------------------------------------------------------------------
+    def _held(self) -> bool:
+        """Sim time does not run: not active yet (or deactivated), or held by the manager."""
+        if not self.active:
+            return True
+        if not self.sim_started:
+            if self.get_parameter('hold_sim_time').value:
+                return True
+            self.sim_started = True
+            self.get_logger().info('sim time starts')
+        return False
+
+    def _serve_held(self, executor) -> None:
+        """While time does not run: serve callbacks, publish the state at the held time."""
+        next_pub = 0.0
+        while not (stop_requested() or self.finalized) and self._held():
+            if self.active and time.monotonic() >= next_pub:
+                self._publish_clock()
+                self._publish_imu()
+                self._publish_odom()
+                next_pub = time.monotonic() + 0.05
+            executor.spin_once(timeout_sec=0.01)
+
     def run(self, executor) -> None:
-        """Integrate forever, paced to ``real_time_factor``, serving callbacks in between."""
-        lockstep = bool(self.cfg['lockstep'])
-        self._publish_clock()
-        if self.cfg['wait_for_first_command']:
-            self._wait_for_first_command(executor)
-        wall0 = time.monotonic()
-        self.wall_start = wall0
-        while not stop_requested():
+        """Integrate until stopped, paced to ``real_time_factor``, serving callbacks in between.
+
+        Time holds while the node is not active (configuring, inactive) or ``hold_sim_time``
+        is true; it starts at the first frame after both clear.
+        """
+        wall0 = None
+        lockstep = bool(self.cfg.get('lockstep', False))
+        while not (stop_requested() or self.finalized):
+            if self._held():
+                self._serve_held(executor)
+                wall0 = None
+                continue
+            if wall0 is None:
+                if self.step_count == 0 and self.cfg['wait_for_first_command']:
+                    self._wait_for_first_command(executor)
+                    if not self.active:
+                        continue
+                wall0 = time.monotonic() - self.step_count * self.dt_s / self.rtf
+                if self.wall_start is None:
+                    self.wall_start = time.monotonic()
             for _ in range(self.steps_per_imu):
                 self._check_timeout()
                 self.x = self.plant.step(self.x, self.voltages, self.dt_s)
@@ -256,7 +317,7 @@ class PlantSim(Node):
             while True:
                 now = time.monotonic()
                 waiting = self.awaiting_stamp is not None and now < lock_deadline
-                if (now >= deadline and not waiting) or stop_requested():
+                if (now >= deadline and not waiting) or stop_requested() or not self.active:
                     break
                 timeout = max(0.0, (lock_deadline if waiting else deadline) - now)
                 executor.spin_once(timeout_sec=min(timeout, 0.05))
@@ -268,7 +329,7 @@ class PlantSim(Node):
         deadline = time.monotonic() + float(self.cfg['wait_for_first_command_timeout_s'])
         next_pub = 0.0
         while self.counts['commands'] == 0 and time.monotonic() < deadline \
-                and not stop_requested():
+                and not stop_requested() and self.active:
             if time.monotonic() >= next_pub:
                 self._publish_clock()
                 self._publish_imu()
@@ -342,7 +403,7 @@ class PlantSim(Node):
         self.pub_rotor.publish(rs)
 
     def _publish_health(self) -> None:
-        wall = time.monotonic() - self.wall_start
+        wall = time.monotonic() - (self.wall_start or time.monotonic())
         sim = self.step_count * self.dt_s
         lat = np.array(self.latency_ms) if self.latency_ms else np.zeros(1)
         level = DiagnosticStatus.WARN if self.timed_out else DiagnosticStatus.OK

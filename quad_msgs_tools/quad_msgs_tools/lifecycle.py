@@ -1,0 +1,330 @@
+"""Managed (lifecycle) flight nodes: the base class and the process entry point.
+
+Every flight node (plant_sim, the three control layers, executive, navigation, looping) is an
+``rclpy.lifecycle`` node with the standard services under its own name (``<node>/change_state``,
+``get_state``, ``get_available_states``, ``get_available_transitions``, ``get_transition_graph``)
+and the ``<node>/transition_event`` topic:
+
+- the constructor only declares the parameters (fast; a bad value is kept, not raised);
+- ``on_configure`` does everything slow -- parameter validation (a refused value fails the
+  transition with the parameter named, on the log and on /diagnostics), the controller design or
+  its cache, the numba compile and a warm-up step, the planner set-up -- and creates the node's
+  publishers, subscriptions and timers (``self.sub``, ``self.pub``, ``self.timer``);
+- ``on_activate`` starts publishing (lifecycle publishers) and processing (every subscription
+  and timer callback made through ``self.sub``/``self.timer`` runs only while active);
+- ``on_deactivate`` stops both, ``on_cleanup`` destroys what configure made (configure can run
+  again), ``on_shutdown`` finalizes the node and lets its process exit 0.
+
+While configuring, a node reports what it is doing on /diagnostics (status name
+``<node>: lifecycle``, message ``configuring: <phase>``), so the graph's lifecycle manager can
+show progress. /diagnostics itself is a plain publisher: refusals and progress are visible in
+every state.
+
+A node started by hand configures and activates itself (parameter ``autostart``, default true);
+the graph runner starts its nodes with ``autostart:=false`` and drives them
+(``quad_msgs_tools.lifecycle_manager``).
+"""
+from __future__ import annotations
+
+import os
+import time
+import traceback
+from typing import Any, Callable, Sequence
+
+from lifecycle_msgs.msg import State as StateMsg
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.qos import DurabilityPolicy
+
+from quad_msgs_tools.diagnostics import DiagnosticsReporter, ERROR, OK
+from quad_msgs_tools.node_utils import ConfigError, declare_parameters, Param
+
+SUCCESS = TransitionCallbackReturn.SUCCESS
+FAILURE = TransitionCallbackReturn.FAILURE
+
+#: Lifecycle primary states by id (lifecycle_msgs/State), e.g. 3 -> 'active'.
+STATE_LABELS = {StateMsg.PRIMARY_STATE_UNKNOWN: 'unknown',
+                StateMsg.PRIMARY_STATE_UNCONFIGURED: 'unconfigured',
+                StateMsg.PRIMARY_STATE_INACTIVE: 'inactive',
+                StateMsg.PRIMARY_STATE_ACTIVE: 'active',
+                StateMsg.PRIMARY_STATE_FINALIZED: 'finalized',
+                StateMsg.TRANSITION_STATE_CONFIGURING: 'configuring',
+                StateMsg.TRANSITION_STATE_CLEANINGUP: 'cleaningup',
+                StateMsg.TRANSITION_STATE_SHUTTINGDOWN: 'shuttingdown',
+                StateMsg.TRANSITION_STATE_ACTIVATING: 'activating',
+                StateMsg.TRANSITION_STATE_DEACTIVATING: 'deactivating',
+                StateMsg.TRANSITION_STATE_ERRORPROCESSING: 'errorprocessing'}
+
+#: Status name suffix of the lifecycle reports on /diagnostics (``<node fqn>: lifecycle``).
+DIAG_NAME = 'lifecycle'
+
+AUTOSTART = Param('autostart', True,
+                  'Configure and activate at start (a node started by hand); the graph runner '
+                  'sets false and drives the lifecycle', read_only=True)
+
+
+class ManagedNode(LifecycleNode):
+    """Base of every flight node: parameters at construction, the slow work in configure.
+
+    Subclasses set ``NODE_NAME`` and ``PARAMS`` (a list of :class:`node_utils.Param`) and
+    implement :meth:`configure` (raise :class:`ConfigError` naming the parameter to refuse) and,
+    where they need them, :meth:`activate`, :meth:`deactivate` and :meth:`cleanup`.
+
+    Attributes:
+        cfg: the declared parameter values (validated again in configure).
+        active: True between activate and deactivate.
+        finalized: True after shutdown (the process's spin loop then ends).
+        configure_error: the reason of the last refused configure ('' if none).
+        configure_s: wall time the last configure took [s].
+    """
+
+    NODE_NAME = ''
+    PARAMS: Sequence[Param] = ()
+
+    def __init__(self, name: str | None = None, **node_kwargs: Any) -> None:
+        super().__init__(name or self.NODE_NAME, **node_kwargs)
+        self.diag = DiagnosticsReporter(self)
+        self.active = False
+        self.finalized = False
+        self.configure_error = ''
+        self.configure_s = 0.0
+        self._entities: list[tuple[str, Any]] = []
+        self._param_error: ConfigError | None = None
+        self.cfg: dict[str, Any] = {}
+        try:
+            self.autostart = bool(self.declare_parameter(
+                AUTOSTART.name, AUTOSTART.default,
+                ParameterDescriptor(description=AUTOSTART.description, read_only=True)).value)
+        except Exception as exc:  # noqa: BLE001 - a wrong type: refuse at configure
+            self.autostart = True
+            self._param_error = ConfigError(f"parameter 'autostart': {exc}")
+        if self._param_error is None:
+            try:
+                self.cfg = declare_parameters(self, self.params_spec())
+            except ConfigError as exc:
+                self._param_error = exc
+
+    # --- what subclasses provide -----------------------------------------------------------
+    @classmethod
+    def params_spec(cls) -> list[Param]:
+        """The node's parameters (besides ``autostart`` and ``use_sim_time``)."""
+        return list(cls.PARAMS)
+
+    def configure(self) -> None:
+        """Validate ``self.cfg``, do the slow set-up, create pubs/subs/timers (raise ConfigError)."""
+
+    def activate(self) -> None:
+        """Called once the node is active (its lifecycle publishers are enabled)."""
+
+    def deactivate(self) -> None:
+        """Called when the node stops being active."""
+
+    def cleanup(self) -> None:
+        """Release what configure made besides the entities (those are destroyed for you)."""
+
+    # --- helpers for subclasses ------------------------------------------------------------
+    def progress(self, phase: str) -> None:
+        """Say what configure is doing now (log + /diagnostics ``configuring: <phase>``)."""
+        self.get_logger().info(f'configuring: {phase}')
+        self.diag.report(OK, f'configuring: {phase}', name=DIAG_NAME, state='configuring',
+                         phase=phase)
+
+    def now_s(self) -> float:
+        """The node's clock (sim time in the graph) [s]."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def sub(self, msg_type, topic: str, callback: Callable, qos_profile, **kwargs):
+        """A subscription whose callback runs only while the node is active.
+
+        Latched inputs (a transient-local QoS: ``<layer>/enable``, ``<layer>/state``, ``mode``,
+        ``planned_path``) are delivered in every state instead: their one message may arrive
+        while the node is still inactive, and the node must know it when it becomes active
+        (such callbacks store the value and act only while ``self.active``).
+        """
+        latched = getattr(qos_profile, 'durability', None) == DurabilityPolicy.TRANSIENT_LOCAL
+
+        def cb(msg, _cb=callback):
+            if self.active or latched:
+                _cb(msg)
+        s = self.create_subscription(msg_type, topic, cb, qos_profile, **kwargs)
+        self._entities.append(('sub', s))
+        return s
+
+    def pub(self, msg_type, topic: str, qos_profile, **kwargs):
+        """A lifecycle publisher: it publishes only while the node is active."""
+        p = self.create_lifecycle_publisher(msg_type, topic, qos_profile, **kwargs)
+        self._entities.append(('pub', p))
+        return p
+
+    def timer(self, period_s: float, callback: Callable, **kwargs):
+        """A timer whose callback runs only while the node is active."""
+        def cb(_cb=callback):
+            if self.active:
+                _cb()
+        t = self.create_timer(period_s, cb, **kwargs)
+        self._entities.append(('timer', t))
+        return t
+
+    def service(self, srv_type, name: str, callback: Callable, inactive: Callable | None = None):
+        """A service; while inactive ``inactive(request, response)`` answers (default: the
+        callback runs anyway)."""
+        def cb(req, res, _cb=callback):
+            if not self.active and inactive is not None:
+                return inactive(req, res)
+            return _cb(req, res)
+        s = self.create_service(srv_type, name, cb)
+        self._entities.append(('srv', s))
+        return s
+
+    def client(self, srv_type, name: str):
+        """A service client destroyed on cleanup."""
+        c = self.create_client(srv_type, name)
+        self._entities.append(('cli', c))
+        return c
+
+    def _destroy_entities(self) -> None:
+        for kind, e in reversed(self._entities):
+            try:
+                if kind == 'sub':
+                    self.destroy_subscription(e)
+                elif kind == 'pub':
+                    self.destroy_lifecycle_publisher(e)
+                elif kind == 'timer':
+                    self.destroy_timer(e)
+                elif kind == 'srv':
+                    self.destroy_service(e)
+                elif kind == 'cli':
+                    self.destroy_client(e)
+            except Exception:  # noqa: BLE001 - best effort on the way out
+                pass
+        self._entities.clear()
+
+    # --- the lifecycle transitions ---------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        t0 = time.monotonic()
+        self.configure_error = ''
+        self.progress('validating parameters')
+        try:
+            if self._param_error is not None:
+                raise self._param_error
+            self.configure()
+        except ConfigError as exc:
+            return self._configure_failed(str(exc))
+        except Exception as exc:  # noqa: BLE001 - a failed configure must say why
+            self.get_logger().error(traceback.format_exc())
+            return self._configure_failed(f'{type(exc).__name__}: {exc}')
+        self.configure_s = time.monotonic() - t0
+        self.get_logger().info(f'configured in {self.configure_s:.1f} s')
+        self.diag.report(OK, f'configured in {self.configure_s:.1f} s', name=DIAG_NAME,
+                         state='inactive', configure_s=self.configure_s)
+        return SUCCESS
+
+    def _configure_failed(self, reason: str) -> TransitionCallbackReturn:
+        self._destroy_entities()
+        self.configure_error = reason
+        self.get_logger().error(f'configure failed: {reason}')
+        self.diag.report(ERROR, f'configure failed: {reason}', name=DIAG_NAME,
+                         state='unconfigured')
+        return FAILURE
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        ret = super().on_activate(state)        # enables the lifecycle publishers
+        if ret != SUCCESS:
+            return ret
+        self.active = True
+        try:
+            self.activate()
+        except Exception as exc:  # noqa: BLE001
+            self.active = False
+            self.get_logger().error(traceback.format_exc())
+            self.diag.report(ERROR, f'activate failed: {exc}', name=DIAG_NAME)
+            return FAILURE
+        self.get_logger().info('active')
+        self.diag.report(OK, 'active', name=DIAG_NAME, state='active')
+        return SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        try:
+            self.deactivate()
+        finally:
+            ret = super().on_deactivate(state)
+        self.get_logger().info('inactive')
+        self.diag.report(OK, 'inactive', name=DIAG_NAME, state='inactive')
+        return ret
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            self.cleanup()
+        finally:
+            self._destroy_entities()
+        self.diag.report(OK, 'unconfigured', name=DIAG_NAME, state='unconfigured')
+        return SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        was_active = self.active
+        self.active = False
+        try:
+            if was_active:
+                self.deactivate()
+            self.cleanup()
+        except Exception:  # noqa: BLE001 - shutting down anyway
+            self.get_logger().error(traceback.format_exc())
+        self._destroy_entities()
+        self.finalized = True
+        self.get_logger().info('finalized')
+        self.diag.report(OK, 'finalized', name=DIAG_NAME, state='finalized')
+        return SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self._destroy_entities()
+        self.get_logger().error(f'error processing from {state.label}: back to unconfigured')
+        return SUCCESS
+
+    def lifecycle_state(self) -> str:
+        """The current primary state label ('unconfigured', 'inactive', 'active', ...)."""
+        return self._state_machine.current_state[1]
+
+    def start(self) -> None:
+        """Configure and activate now (the ``autostart`` path).
+
+        Raises:
+            ConfigError: configure was refused (the message names the parameter).
+        """
+        if self.trigger_configure() != SUCCESS:
+            raise ConfigError(self.configure_error or 'configure failed')
+        if self.trigger_activate() != SUCCESS:
+            raise ConfigError('activate failed')
+
+
+def make_executor(kind: str = ''):
+    """The executor of a node process: rclpy's EventsExecutor by default ('events'), or the
+    SingleThreadedExecutor ('single'); ``QUAD_EXECUTOR`` in the environment overrides both."""
+    kind = os.environ.get('QUAD_EXECUTOR') or kind or 'events'
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor  # noqa: PLC0415
+        return EventsExecutor()
+    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+    return SingleThreadedExecutor()
+
+
+def autostart_all(nodes: Sequence[Any]) -> None:
+    """Configure and activate every managed node whose ``autostart`` is true, in order.
+
+    Raises:
+        ConfigError: a node refused to configure (the message names the node and parameter).
+    """
+    for n in nodes:
+        if isinstance(n, ManagedNode) and n.autostart:
+            try:
+                n.start()
+            except ConfigError as exc:
+                raise ConfigError(f'{n.get_name()}: {exc}' if not str(exc).startswith(
+                    'parameter') else str(exc)) from None
+
+
+def all_finalized(nodes: Sequence[Any]) -> bool:
+    """True when every managed node in ``nodes`` has been shut down (its process may end)."""
+    managed = [n for n in nodes if isinstance(n, ManagedNode)]
+    return bool(managed) and all(n.finalized for n in managed)
