@@ -1,20 +1,44 @@
-"""Start the node graph from a shell: one process per node (default) or the flight nodes composed.
+"""Start the node graph from a shell and manage its lifecycle: one process per node (default) or
+the flight nodes composed in one process.
 
-``python -m quad_msgs_tools.graph --graph ros2_ws/config/graph.yaml [--scenario FILE] ...``
+``python -m quad_msgs_tools.graph [--graph FILE] [--scenario FILE] [--set NODE.PARAM=VALUE] ...``
 
-The graph file lists the nodes (module, parameter files, use_sim_time) and names the *driver*:
-the process whose end ends the run (the scenario player, or a demo). The runner
+The graph file (ros2_ws/config/graph.yaml) lists the nodes (module, parameter files, per-node
+``set``, ``use_sim_time``) and names the *driver*: the process whose end ends the run (the
+scenario player, or a demo). The runner is the graph's lifecycle manager (the model is Nav2's
+managed bring-up):
 
-- starts every node as its own process with ``--ros-args -r __ns:=/quad --params-file ...``
-  (or, with ``--composed``, every flight node in one process on one executor; the recorder and
-  the driver stay separate processes so the bag is closed last and the run has an end);
-- writes one log per node under the run folder, next to the bag;
-- stops every process it started, by PID (SIGINT, then SIGTERM, then SIGKILL), on Ctrl-C,
-  SIGTERM or when the driver ends, stopping the recorder last;
-- exits 0 only if the driver succeeded and no node died on the way (it names the ones that did).
+1. it checks everything it can before starting anything: the graph file, every ``--set`` key
+   against the parameters the node declares (an unknown node or parameter is an error naming
+   it), the ``--scenario`` file (it must exist and validate); a bad input exits 2;
+2. it starts every process (the recorder first; the managed flight nodes -- the modules whose
+   ``NODE_CLASS`` is a quad_msgs_tools.lifecycle.ManagedNode -- with ``autostart:=false``,
+   the plant with ``hold_sim_time:=true``, the scenario player with the managed nodes in
+   ``wait_for_nodes``); with ``--composed`` the flight nodes share one process and executor;
+3. it configures every managed node at once (each does its slow work in parallel: numba
+   compile, controller design or its cache, planner set-up) and prints what each is doing
+   while it waits; it activates them one by one in the order of the graph file (plant, angle,
+   height, position, navigation, looping, executive); it waits for the standalone nodes marked
+   ``wait_ready: true`` (recorder, scenario) to report ``ready``; only then it lets sim time
+   start (the plant held t = 0 until then). All of this within ``--startup-timeout`` (default
+   300 s of wall time), naming the slowest node on a time-out;
+4. while the run goes it prints a progress line (sim time / scenario end, mode, real-time
+   factor), updated in place on a terminal and as plain lines in a log;
+5. on stop (the driver ended, Ctrl-C, SIGTERM, a node died) it shuts the managed nodes down
+   through their lifecycle in reverse order, then stops every process it started by PID
+   (SIGINT, then SIGTERM, then SIGKILL), the recorder last;
+6. it exits 0 only if the driver succeeded and no node died, and says on one line the first
+   real cause otherwise: a node that never became ready is reported as such, with the phase it
+   was in and the end of its log.
+
+Each node's log goes to ``<run dir>/<node>.log``, next to the bag.
 """
+from __future__ import annotations
+
 import argparse
+from dataclasses import dataclass, field
 import datetime
+import importlib
 import os
 from pathlib import Path
 import signal
@@ -27,10 +51,22 @@ from quad_msgs_tools.testing import NodeProcess, node_argv
 
 REPO = Path(__file__).resolve().parents[2]
 WS = REPO / 'ros2_ws'
+COMMON_PARAMS = ('use_sim_time',)
+DEFAULT_STARTUP_TIMEOUT_S = 300.0
 
 
 class GraphError(RuntimeError):
     """The graph file or the command line is invalid."""
+
+
+@dataclass
+class RunResult:
+    """How a run ended: exit code, the first real cause ('' on success), the run folder."""
+
+    code: int
+    cause: str = ''
+    run_dir: Path | None = None
+    notes: list[str] = field(default_factory=list)
 
 
 def load_graph(path: Path) -> dict:
@@ -53,6 +89,38 @@ def load_graph(path: Path) -> dict:
     return spec
 
 
+def node_class(module: str):
+    """The module's NODE_CLASS (None if it has none)."""
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        raise GraphError(f'cannot import node module {module!r}: {exc}') from None
+    return getattr(mod, 'NODE_CLASS', None), mod
+
+
+def is_managed(module: str) -> bool:
+    """True when the module's node is a managed (lifecycle) node."""
+    from quad_msgs_tools.lifecycle import ManagedNode
+    cls, _ = node_class(module)
+    return isinstance(cls, type) and issubclass(cls, ManagedNode)
+
+
+def declared_parameters(module: str) -> set[str] | None:
+    """The parameter names a node module declares (None when it does not say)."""
+    cls, mod = node_class(module)
+    specs = None
+    if cls is not None and hasattr(cls, 'params_spec'):
+        specs = cls.params_spec()
+    elif hasattr(mod, 'PARAMS'):
+        specs = mod.PARAMS
+    if specs is None:
+        return None
+    names = {p.name for p in specs} | set(COMMON_PARAMS)
+    if is_managed(module):
+        names.add('autostart')
+    return names
+
+
 def _params_files(node: dict) -> list[Path]:
     out = []
     for f in node.get('params', []):
@@ -63,9 +131,74 @@ def _params_files(node: dict) -> list[Path]:
 
 def _node_params(n: dict, overrides: dict[str, dict], run_dir: Path) -> dict:
     params = dict(n.get('set', {}))
+    params.update(n.get('_managed_set', {}))
     params.update(overrides.get(n['name'], {}))
     return {k: v.format(run_dir=run_dir, ws=WS) if isinstance(v, str) else v
             for k, v in params.items()}
+
+
+def _parse_overrides(items: list[str]) -> dict[str, dict]:
+    out: dict[str, dict] = {}
+    for item in items:
+        key, sep, value = item.partition('=')
+        node, dot, param = key.partition('.')
+        if not sep or not dot or not param:
+            raise GraphError(f'--set {item!r}: expected NODE.PARAM=VALUE')
+        out.setdefault(node, {})[param] = yaml.safe_load(value)
+    return out
+
+
+def check_overrides(spec: dict, overrides: dict[str, dict]) -> None:
+    """Every ``--set NODE.PARAM`` names a node of the graph and a parameter it declares."""
+    by_name = {n['name']: n for n in spec['nodes']}
+    for node, params in overrides.items():
+        if node not in by_name:
+            raise GraphError(f'--set {node}.{next(iter(params))}: no node {node!r} in the graph '
+                             f'(nodes: {", ".join(by_name)})')
+        names = declared_parameters(by_name[node]['module'])
+        if names is None:
+            continue
+        for param in params:
+            if param not in names:
+                raise GraphError(f'--set {node}.{param}: {node} has no parameter {param!r}')
+
+
+def resolve_scenario(path_str: str) -> Path:
+    """The scenario file of ``--scenario`` (as given, else under ros2_ws/scenarios/), validated.
+
+    Raises:
+        GraphError: it does not exist or does not validate (the message names the entry).
+    """
+    from quad_msgs_tools.operator._common import resolve_operator_file
+    from quad_msgs_tools.operator.mission_io import Envelope, InputError, Limits
+    from quad_msgs_tools.operator.scenario import load_scenario
+    p = Path(resolve_operator_file(path_str))
+    if not p.is_file():
+        raise GraphError(f'--scenario {path_str}: no such file (looked in the working '
+                         f'directory and {WS / "scenarios"})')
+    try:
+        load_scenario(str(p), Envelope(-10.0, 10.0, -10.0, 10.0, 0.3, 10.0), Limits(100, 0.01))
+    except InputError as exc:
+        raise GraphError(f'--scenario {path_str}: {exc}') from None
+    return p.resolve()
+
+
+def prepare(spec: dict, overrides: dict[str, dict]) -> tuple[list[str], list[str]]:
+    """Mark managed nodes (autostart false, hold_sim_time, wait_for_nodes); return the managed
+    names in activation order and the standalone nodes the run waits to be ready."""
+    managed = [n['name'] for n in spec['nodes'] if is_managed(n['module'])]
+    waits = [n['name'] for n in spec['nodes'] if n.get('wait_ready')]
+    for n in spec['nodes']:
+        names = declared_parameters(n['module']) or set()
+        extra = {}
+        if n['name'] in managed:
+            extra['autostart'] = False
+        if 'hold_sim_time' in names and n['name'] in managed:
+            extra['hold_sim_time'] = True
+        if 'wait_for_nodes' in names and managed:
+            extra['wait_for_nodes'] = list(managed)
+        n['_managed_set'] = extra
+    return managed, waits
 
 
 def build_processes(spec: dict, run_dir: Path, overrides: dict[str, dict], env: dict,
@@ -93,101 +226,363 @@ def build_processes(spec: dict, run_dir: Path, overrides: dict[str, dict], env: 
         # start it where the first flight node stood, so the recorder still starts first
         first = spec['nodes'].index(flight[0])
         at = sum(1 for n in spec['nodes'][:first] if n not in flight)
-        procs.insert(at, ({'name': 'composed', 'module': 'quad_msgs_tools.compose'},
+        procs.insert(at, ({'name': 'composed', 'module': 'quad_msgs_tools.compose',
+                           'members': [n['name'] for n in flight]},
                           NodeProcess(argv, run_dir / 'composed.log', env=env)))
     return procs
 
 
-def _parse_overrides(items: list[str]) -> dict[str, dict]:
-    out: dict[str, dict] = {}
-    for item in items:
-        key, sep, value = item.partition('=')
-        node, dot, param = key.partition('.')
-        if not sep or not dot or not param:
-            raise GraphError(f'--set {item!r}: expected NODE.PARAM=VALUE')
-        out.setdefault(node, {})[param] = yaml.safe_load(value)
-    return out
+def _log_tail(p: NodeProcess) -> str:
+    """The most telling line of a node's log: its last ERROR line, else its last line."""
+    text = [ln.strip() for ln in p.output().splitlines() if ln.strip()]
+    errors = [ln for ln in text if 'ERROR' in ln or 'Error' in ln or 'Traceback' in ln]
+    line = (errors or text or ['(empty log)'])[-1]
+    return line[-300:]
 
 
-def run(argv: list[str] | None = None) -> int:
+class Progress:
+    """Progress lines: in place on a terminal, plain lines (every ``period_s``) in a log."""
+
+    def __init__(self, stream=sys.stderr, period_s: float = 10.0) -> None:
+        self.stream = stream
+        self.tty = hasattr(stream, 'isatty') and stream.isatty()
+        self.period_s = 1.0 if self.tty else period_s
+        self._next = 0.0
+        self._last = 0.0
+        self._key: str | None = None
+        self._open = False
+
+    def line(self, text: str, force: bool = False, changed: str | None = None) -> None:
+        """Show ``text`` if the period passed (or, with ``changed``, when that key changed and
+        at least 2 s passed)."""
+        now = time.monotonic()
+        fresh = changed is not None and changed != self._key and now >= self._last + 2.0
+        if not force and now < self._next and not fresh:
+            return
+        self._key = changed
+        self._last = now
+        self._next = now + self.period_s
+        if self.tty:
+            self.stream.write('\r\x1b[2K' + text)
+            self._open = True
+        else:
+            self.stream.write(text + '\n')
+        self.stream.flush()
+
+    def say(self, text: str) -> None:
+        """A normal line (ends an in-place progress line first)."""
+        if self._open:
+            self.stream.write('\n')
+            self._open = False
+        self.stream.write(text + '\n')
+        self.stream.flush()
+
+
+class GraphRun:
+    """One run of a graph: processes, the lifecycle manager, the monitor, the stop."""
+
+    def __init__(self, spec: dict, run_dir: Path, overrides: dict[str, dict], composed: bool,
+                 startup_timeout_s: float, run_timeout_s: float) -> None:
+        self.spec = spec
+        self.run_dir = run_dir
+        self.composed = composed
+        self.startup_timeout_s = startup_timeout_s
+        self.run_timeout_s = run_timeout_s
+        self.ns = spec.get('namespace', '/quad')
+        self.managed, self.waits = prepare(spec, overrides)
+        env = dict(os.environ)
+        env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        env.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
+        env.setdefault('ROS_LOG_DIR', str(run_dir / 'ros_log'))
+        self.env = env
+        self.procs = build_processes(spec, run_dir, overrides, env, composed)
+        self.by_node = {}
+        for n, p in self.procs:
+            for member in n.get('members', [n['name']]):
+                self.by_node[member] = (n, p)
+        self.driver = self.by_node[spec['driver']][1]
+        self.progress = Progress()
+        self.stop_sig: int | None = None
+        self.died: list[str] = []
+        self.mgr = None
+        self.context = None
+        self.t0 = time.monotonic()
+        self.scenario_end_s: float | None = None
+
+    # --- helpers ----------------------------------------------------------------------------
+    def say(self, text: str) -> None:
+        self.progress.say(f'[graph] {text}')
+
+    def _dead_process(self) -> tuple[str, NodeProcess] | None:
+        for n, p in self.procs:
+            if not p.alive() and p is not self.driver:
+                return n['name'], p
+        return None
+
+    def _check_alive(self, during: str) -> str:
+        """'' or the cause when a process ended while it should run."""
+        dead = self._dead_process()
+        if dead is None and not self.driver.alive():
+            dead = (self.spec['driver'], self.driver)
+        if dead is None:
+            return ''
+        name, p = dead
+        return (f'{name} exited with {p.proc.returncode} {during}; see {p.log_path} '
+                f'({_log_tail(p)})')
+
+    # --- bring-up -----------------------------------------------------------------------------
+    def bring_up(self) -> str:
+        """Configure, activate, wait for ready, release sim time. '' on success, else the cause."""
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.signals import SignalHandlerOptions
+        from quad_msgs_tools.lifecycle_manager import LifecycleManager
+        self.context = Context()
+        rclpy.init(args=[], context=self.context,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.mgr = mgr = LifecycleManager(self.context, self.ns, self.managed, self.waits)
+        deadline = self.t0 + self.startup_timeout_s
+        # 1. lifecycle services reachable
+        while True:
+            if self.stop_sig is not None:
+                return ''
+            why = self._check_alive('while starting')
+            if why:
+                return why
+            missing = mgr.services_ready()
+            if not missing:
+                break
+            if time.monotonic() > deadline:
+                return (f'{", ".join(missing)} never offered its lifecycle services within '
+                        f'{self.startup_timeout_s:g} s (process started: see its log)')
+            mgr.spin(0.1)
+        # 2. configure all at once
+        self.say(f'configuring {len(self.managed)} managed nodes in parallel: '
+                 f'{", ".join(self.managed)}')
+        for n in self.managed:
+            mgr.request(n, 'configure')
+        waiting = set(self.managed)
+        while waiting:
+            mgr.spin(0.1)
+            if self.stop_sig is not None:
+                return ''
+            for n in sorted(waiting):
+                ok = mgr.result(n)
+                if ok is None:
+                    continue
+                waiting.discard(n)
+                st = mgr.nodes[n]
+                if not ok:
+                    return (f'{n} refused to configure: {st.error or "see " + str(self._log(n))}')
+                self.say(f'{n} configured in {st.configure_s or 0.0:.1f} s')
+            why = self._check_alive('while configuring')
+            if why:
+                return why
+            now = time.monotonic()
+            if now > deadline:
+                slow = sorted(waiting, key=lambda x: mgr.nodes[x].t_configure_start or now)
+                parts = [f'{x} ({mgr.nodes[x].phase or "configuring"})' for x in slow]
+                return (f'{", ".join(parts)} did not finish configuring within '
+                        f'{self.startup_timeout_s:g} s')
+            if waiting:
+                busy = '; '.join(f'{x} {mgr.nodes[x].phase or "configuring"}'
+                                 for x in sorted(waiting))
+                self.progress.line(f'[graph] configuring {now - self.t0:5.0f} s: {busy}',
+                                   changed=busy)
+        # 3. activate in order
+        for n in self.managed:
+            mgr.request(n, 'activate')
+            while True:
+                mgr.spin(0.05)
+                ok = mgr.result(n)
+                if ok is not None:
+                    break
+                if self.stop_sig is not None:
+                    return ''
+                why = self._check_alive('while activating')
+                if why:
+                    return why
+                if time.monotonic() > deadline:
+                    return f'{n} did not activate within {self.startup_timeout_s:g} s'
+            if not ok:
+                return f'{n} refused to activate: {mgr.nodes[n].error or "see its log"}'
+        # 4. standalone tools ready
+        while not all(mgr.ready.values()):
+            mgr.spin(0.1)
+            if self.stop_sig is not None:
+                return ''
+            why = self._check_alive('before it was ready')
+            if why:
+                return why
+            if time.monotonic() > deadline:
+                late = [n for n, r in mgr.ready.items() if not r]
+                return (f'{", ".join(late)} did not report ready within '
+                        f'{self.startup_timeout_s:g} s')
+            self.progress.line(f'[graph] waiting for {", ".join(n for n, r in mgr.ready.items() if not r)} '
+                               'to be ready')
+        sc = mgr.ready_values.get(self.spec['driver'], {})
+        try:
+            self.scenario_end_s = float(sc['end_s']) if 'end_s' in sc else None
+        except ValueError:
+            self.scenario_end_s = None
+        # 5. sim time starts
+        clock_nodes = [n for n in self.managed
+                       if 'hold_sim_time' in (declared_parameters(self.by_module(n)) or ())]
+        for n in clock_nodes:
+            fut = None
+            while fut is None:
+                fut = mgr.set_bool_parameter(n, 'hold_sim_time', False)
+                if fut is None:
+                    mgr.spin(0.05)
+                    if time.monotonic() > deadline:
+                        return f'{n}: its set_parameters service never came up'
+            while not fut.done():
+                mgr.spin(0.05)
+                if time.monotonic() > deadline:
+                    return f'{n} did not answer the request to start sim time'
+            res = fut.result()
+            if res is None or not all(r.successful for r in res.results):
+                return f'{n} refused to start sim time'
+        times = ', '.join(f'{n} {mgr.nodes[n].configure_s or 0.0:.1f} s' for n in self.managed)
+        self.say(f'all {len(self.managed)} managed nodes active after '
+                 f'{time.monotonic() - self.t0:.1f} s (configure: {times}); sim time starts')
+        return ''
+
+    def by_module(self, name: str) -> str:
+        return next(n['module'] for n in self.spec['nodes'] if n['name'] == name)
+
+    def _log(self, name: str) -> Path:
+        return self.by_node[name][1].log_path
+
+    # --- the run -------------------------------------------------------------------------------
+    def monitor(self) -> str:
+        """Until the driver ends: '' when it did, else the cause (a node died, time-out)."""
+        deadline = time.monotonic() + self.run_timeout_s
+        while self.stop_sig is None:
+            if not self.driver.alive():
+                return ''
+            dead = self._dead_process()
+            if dead is not None:
+                name, p = dead
+                self.died.append(name)
+                return (f'{name} died during the run (exit {p.proc.returncode}); see '
+                        f'{p.log_path} ({_log_tail(p)})')
+            if time.monotonic() > deadline:
+                return f'the run exceeded {self.run_timeout_s:g} s of wall time'
+            self.mgr.spin(0.1)
+            self._progress_line()
+        return ''
+
+    def _progress_line(self) -> None:
+        m = self.mgr
+        sim = '-' if m.sim_time_s is None else f'{m.sim_time_s:6.1f}'
+        end = '' if self.scenario_end_s is None else f' / {self.scenario_end_s:g}'
+        rtf = '-' if m.achieved_rtf is None or m.achieved_rtf != m.achieved_rtf \
+            else f'{m.achieved_rtf:.1f}x'
+        self.progress.line(f'[graph] sim {sim}{end} s  mode {m.mode or "-"}  rtf {rtf}')
+
+    # --- the stop ------------------------------------------------------------------------------
+    def shutdown(self) -> list[str]:
+        """Lifecycle shutdown in reverse order, then stop every process by PID. Notes."""
+        notes = []
+        mgr = self.mgr
+        if mgr is not None:
+            for n in reversed(self.managed):
+                _, p = self.by_node[n]
+                if not p.alive() or mgr.nodes[n].state in ('not started', 'finalized'):
+                    continue
+                mgr.cancel(n)
+                mgr.request(n, 'shutdown')
+                end = time.monotonic() + 5.0
+                while time.monotonic() < end and mgr.result(n) is None and p.alive():
+                    mgr.spin(0.05)
+            mgr.close()
+        if self.context is not None:
+            import rclpy
+            rclpy.try_shutdown(context=self.context)
+        for n, p in reversed(self.procs):
+            was_alive = p.alive()
+            if p is self.driver and not was_alive:
+                continue
+            code = p.stop(signal.SIGINT, timeout_sec=10.0)
+            if was_alive and code not in (0, None, -signal.SIGINT):
+                notes.append(f'{n["name"]} did not stop cleanly (exit {code})')
+        return notes
+
+
+def run_graph(argv: list[str] | None = None) -> RunResult:
+    """Parse the command line, run the graph, and say how it ended (see the module docstring)."""
     ap = argparse.ArgumentParser(prog='run_graph', description=__doc__.splitlines()[0])
     ap.add_argument('--graph', default=str(WS / 'config' / 'graph.yaml'))
-    ap.add_argument('--run-dir', help='output folder (default ros2_ws/bags/<graph>_<time>)')
+    ap.add_argument('--scenario', help='fly this scenario file (replaces the graph\'s)')
+    ap.add_argument('--run-dir', help='output folder (default ros2_ws/bags/<name>_<time>)')
     ap.add_argument('--composed', action='store_true',
                     help='flight nodes in one process with one executor')
     ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                     help='override a parameter of one node (repeatable)')
+    ap.add_argument('--startup-timeout', type=float, default=None,
+                    help=f'wall-clock limit of the bring-up [s] (default '
+                         f'{DEFAULT_STARTUP_TIMEOUT_S:g}, or the graph file\'s '
+                         'startup_timeout_s)')
     ap.add_argument('--timeout', type=float, default=3600.0,
-                    help='wall-clock limit of the whole run [s]')
+                    help='wall-clock limit of the run after the bring-up [s]')
     args = ap.parse_args(argv)
     try:
         spec = load_graph(Path(args.graph))
         overrides = _parse_overrides(args.set)
+        if args.scenario:
+            path = resolve_scenario(args.scenario)
+            overrides.setdefault(spec['driver'], {})['scenario_file'] = str(path)
+            spec['name'] = path.stem
+        check_overrides(spec, overrides)
     except GraphError as exc:
         print(f'ERROR: {exc}', file=sys.stderr)
-        return 2
+        return RunResult(2, str(exc))
     stamp = datetime.datetime.now().strftime('%Y%m%d_%H%M%S')
     run_dir = Path(args.run_dir) if args.run_dir else \
         WS / 'bags' / f'{spec.get("name", Path(args.graph).stem)}_{stamp}'
     run_dir.mkdir(parents=True, exist_ok=True)
-    env = dict(os.environ)
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    env.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 1))
-    env.setdefault('ROS_LOG_DIR', str(run_dir / 'ros_log'))
-    procs = build_processes(spec, run_dir, overrides, env, args.composed)
-    stop_requested = {'sig': None}
+    startup = args.startup_timeout if args.startup_timeout is not None else \
+        float(spec.get('startup_timeout_s', DEFAULT_STARTUP_TIMEOUT_S))
+    gr = GraphRun(spec, run_dir, overrides, args.composed, startup, args.timeout)
 
     def on_signal(signum, _frame):
-        stop_requested['sig'] = signum
+        gr.stop_sig = signum
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    driver = next(p for n, p in procs if n['name'] == spec['driver'])
-    died: list[str] = []
-    print(f'[graph] run folder {run_dir}', file=sys.stderr)
+    gr.say(f'run folder {run_dir}')
+    cause = ''
     try:
-        for n, p in procs:
+        for n, p in gr.procs:
             p.start()
-            print(f'[graph] started {n["name"]} (pid {p.pid})', file=sys.stderr)
-        deadline = time.monotonic() + args.timeout
-        while stop_requested['sig'] is None and time.monotonic() < deadline:
-            if not driver.alive():
-                break
-            for n, p in procs:
-                if p is not driver and not p.alive() and n['name'] not in died:
-                    died.append(n['name'])
-                    print(f'[graph] {n["name"]} died (exit {p.proc.returncode}); see '
-                          f'{p.log_path}', file=sys.stderr)
-            if died and spec.get('stop_on_death', True):
-                break
-            time.sleep(0.1)
-        timed_out = time.monotonic() >= deadline
+            gr.say(f'started {n["name"]} (pid {p.pid})')
+        cause = gr.bring_up()
+        if not cause and gr.stop_sig is None:
+            cause = gr.monitor()
     finally:
-        # stop in reverse start order, the recorder (first started) last
-        codes = {}
-        for n, p in reversed(procs):
-            if p is driver and not p.alive():
-                codes[n['name']] = p.proc.returncode
-                continue
-            was_alive = p.alive()
-            codes[n['name']] = p.stop(signal.SIGINT, timeout_sec=10.0)
-            if was_alive and codes[n['name']] not in (0, None) and n['name'] not in died:
-                died.append(f'{n["name"]} (exit {codes[n["name"]]} on stop)')
+        notes = gr.shutdown()
         for s, h in old.items():
             signal.signal(s, h)
-    driver_code = codes.get(spec['driver'])
-    if stop_requested['sig'] is not None:
-        print('[graph] stopped on request', file=sys.stderr)
-        return 130
-    if timed_out:
-        print(f'[graph] ERROR: the run exceeded {args.timeout:g} s', file=sys.stderr)
-        return 1
-    if died:
-        print(f'[graph] ERROR: node(s) died: {", ".join(died)}', file=sys.stderr)
-        return 1
+    for note in notes:
+        gr.say(f'note: {note}')
+    if gr.stop_sig is not None:
+        gr.say('stopped on request')
+        return RunResult(130, 'stopped on request', run_dir, notes)
+    if cause:
+        gr.say(f'ERROR: {cause}')
+        return RunResult(1, cause, run_dir, notes)
+    driver_code = gr.driver.proc.returncode if gr.driver.proc is not None else None
     if driver_code != 0:
-        print(f'[graph] ERROR: {spec["driver"]} exited with {driver_code}', file=sys.stderr)
-        return 1
-    print(f'[graph] done: {run_dir}', file=sys.stderr)
-    return 0
+        cause = (f'{spec["driver"]} exited with {driver_code}; see {gr.driver.log_path} '
+                 f'({_log_tail(gr.driver)})')
+        gr.say(f'ERROR: {cause}')
+        return RunResult(1, cause, run_dir, notes)
+    gr.say(f'done: {run_dir}')
+    return RunResult(0, '', run_dir, notes)
+
+
+def run(argv: list[str] | None = None) -> int:
+    """The CLI: run_graph's exit code."""
+    return run_graph(argv).code
 
 
 def main() -> None:

@@ -1,12 +1,20 @@
 # The default mission (the README's main command): the whole graph, one process per node,
 # recorded to a bag. The scenario player is the driver: when its timetable ends, the run ends.
+#
+# The runner (quad_msgs_tools.graph) is the graph's lifecycle manager: the managed flight nodes
+# (plant_sim ... executive) start with autostart:=false, are configured all at once and then
+# activated one by one in the order listed here; the nodes with wait_ready: true must report
+# ready on /diagnostics; only then sim time starts (the plant holds t = 0 until then).
+# Fly another timetable with: ros2_ws/scripts/fly.sh --scenario FILE
 name: default_mission
 namespace: /quad
 driver: scenario
+startup_timeout_s: 300.0
 nodes:
   - name: recorder
     module: quad_msgs_tools.bag.recorder_node
     standalone: true
+    wait_ready: true
     set: {bag_path: '{run_dir}/bag'}
   - name: plant_sim
     module: quad_plant.plant_node
@@ -22,17 +30,18 @@ nodes:
   - name: position_controller
     module: quad_control.position_node
     params: [control.yaml]
-  - name: executive
-    module: quad_navigation.executive_node
-    params: [navigation.yaml]
   - name: navigation
     module: quad_navigation.navigation_node
     params: [navigation.yaml]
   - name: looping
     module: quad_navigation.looping_node
     params: [navigation.yaml]
+  - name: executive
+    module: quad_navigation.executive_node
+    params: [navigation.yaml]
   - name: scenario
     module: quad_msgs_tools.operator.scenario_node
     standalone: true
+    wait_ready: true
     params: [operator.yaml]
-    args: ['--file', '{ws}/scenarios/default_mission.yaml']
+    set: {scenario_file: '{ws}/scenarios/default_mission.yaml'}

@@ -6,6 +6,7 @@ nodes:
   - name: recorder
     module: quad_msgs_tools.bag.recorder_node
     standalone: true
+    wait_ready: true
     use_sim_time: true
     set: {bag_path: '{run_dir}/bag'}
   - name: plant_sim

@@ -28,6 +28,9 @@ Parameters:
     queue_depth (int, 1000): subscription history depth (covers a ~0.5 s executor stall at the
         full quad traffic of ~1.5k msgs/s).
     diagnostics_period_s (float, 1.0): period of the /diagnostics status.
+    ready_topics (str[], ['odom', 'imu', 'mode']): once each of these is recorded (its
+        subscription matched a publisher), the recorder says ``ready`` once on /diagnostics
+        (status ``<node>: ready``): the graph runner starts sim time only after that.
 
 Timestamps: the bag time of a message is its receive time on the node clock (so sim time with
 use_sim_time:=true). Under sim time, messages received before the first /clock are held (up to
@@ -72,6 +75,8 @@ PARAMS = (
     Param('queue_depth', 1000, 'subscription history depth', min=1, max=100000, read_only=True),
     Param('diagnostics_period_s', 1.0, 'period of the /diagnostics status', min=0.1, max=60.0,
           read_only=True),
+    Param('ready_topics', ['odom', 'imu', 'mode'],
+          'say ready on /diagnostics once these are recorded', read_only=True),
 )
 
 
@@ -146,10 +151,14 @@ class RecorderNode(Node):
         self.dropped: dict[str, int] = {}
         self.write_errors = 0
         self._closed = False
+        self._ready_topics = sorted({self.resolve_topic_name(t) for t in p['ready_topics']
+                                     if t} & set(self._wanted))
+        self.ready = False
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag = DiagnosticsReporter(self)
         self.create_timer(float(p['flush_period_s']), self._flush, clock=steady)
         self.create_timer(float(p['discovery_period_s']), self._discover, clock=steady)
+        self.create_timer(0.1, self._check_ready, clock=steady)
         self.create_timer(float(p['diagnostics_period_s']), self._publish_diag, clock=steady)
         self.get_logger().info(f'recording to {self.bag_path} ({p["storage"]}), '
                                f'{len(self._wanted)} topics wanted')
@@ -189,6 +198,16 @@ class RecorderNode(Node):
                 cls, topic, lambda data, info, t=topic: self._on_msg(t, data, info),
                 subscription_qos(offered, self._depth), raw=True)
             self.get_logger().info(f'recording {topic} [{msgtype}]')
+
+    def _check_ready(self) -> None:
+        if self.ready:
+            return
+        subs = [self._subs.get(t) for t in self._ready_topics]
+        if all(s is not None and s.get_publisher_count() > 0 for s in subs):
+            self.ready = True
+            self._diag.report(OK, 'ready', name='ready', bag=str(self.bag_path),
+                              topics=len(self._subs))
+            self.get_logger().info(f'ready: recording {", ".join(self._ready_topics)}')
 
     # -- recording ----------------------------------------------------------------------
 

@@ -36,6 +36,12 @@ Parameters:
         goal_pose/waypoints subscriber), plan_timeout_s (5.0), clock_timeout_s (30.0: no /clock
         for this long -> exit 1): wall-clock seconds.
     tick_hz (double, 50.0): how often the timetable is checked (node clock), joy_rate_hz (50.0).
+    wait_for_nodes (string[], none): managed nodes that must all be ``active`` (lifecycle
+        ``get_state``) before the timetable starts; the player says so while it waits, then
+        reports ``ready`` on /diagnostics (status ``scenario: ready``, with ``end_s``). The graph
+        runner passes the graph's managed nodes and starts sim time after that report.
+    graph_timeout_s (300.0): wall-clock limit of that wait (exit 1 naming the nodes not
+        active).
     envelope_{x,y,z}_{min,max}, max_points, min_spacing_m: the validation of goals and missions.
 
 Exit codes: 0 the timetable ran to its end (``end_after_s`` after the last entry) with every
@@ -79,6 +85,9 @@ PARAMS = ENVELOPE_PARAMS + [
     Param('tick_hz', 50.0, 'timetable check rate [Hz, node clock]', 1.0, 1000.0),
     Param('joy_rate_hz', 50.0, 'Joy rate while a joystick profile plays [Hz, node clock]',
           1.0, 1000.0),
+    Param('wait_for_nodes', [''], 'managed nodes that must be active before the timetable'),
+    Param('graph_timeout_s', 300.0, 'wait for those nodes to be active [s, wall]', 1.0,
+          86400.0),
 ]
 
 Op = Generator[None, None, tuple[bool, str]]
@@ -120,6 +129,8 @@ class ScenarioNode(Node):
         self._op_started_s = 0.0
         self._last_clock_ns = -1
         self._last_clock_wall = time.monotonic()
+        self._graph = GraphWait(self, [n for n in v['wait_for_nodes'] if n],
+                                v['graph_timeout_s'])
         self.create_timer(1.0 / v['tick_hz'], self._tick)              # node clock (sim)
         self.create_timer(0.05, self._tick, clock=self._wall)          # wall: deadlines
         self.get_logger().info(
@@ -152,6 +163,18 @@ class ScenarioNode(Node):
     def _tick(self) -> None:
         if self.exit_code is not None:
             return
+        if not self._graph.done:
+            ok, why = self._graph.poll()
+            if not ok:
+                self._finish(EXIT_INPUT, why)
+                return
+            if not self._graph.done:
+                self._last_clock_wall = time.monotonic()
+                return
+            self._diag.report(diagnostics.OK, 'ready', name='ready', scenario=self.scenario.name,
+                              end_s=self.scenario.end_s)
+            self.get_logger().info(f'ready: the timetable starts with sim time '
+                                   f'(ends at t={self.scenario.end_s:g} s)')
         t = self._now_s()
         stalled = time.monotonic() - self._last_clock_wall
         if stalled > self._p['clock_timeout_s']:
@@ -324,6 +347,54 @@ class ScenarioNode(Node):
         for pub in (self._goal_pub, self._wp_pub, self._joy_pub):
             if pub is not None:
                 pub.wait_for_all_acked(Duration(seconds=timeout_s))
+
+
+class GraphWait:
+    """Waits (bounded, wall clock) until every named managed node reports ``active``."""
+
+    def __init__(self, node, names: list[str], timeout_s: float) -> None:
+        from lifecycle_msgs.srv import GetState
+        self._node = node
+        self._req = GetState.Request
+        self._clients = {n: node.create_client(GetState, f'{n}/get_state') for n in names}
+        self.states = {n: 'not started' for n in names}
+        self._pending: dict[str, object] = {}
+        self._deadline = time.monotonic() + timeout_s
+        self._timeout_s = timeout_s
+        self._next_poll = 0.0
+        self._next_say = time.monotonic() + 5.0
+        self.done = not names
+        if names:
+            node.get_logger().info(f'waiting for the graph: {", ".join(names)} must be active')
+
+    def poll(self) -> tuple[bool, str]:
+        """Advance the wait; (False, reason) when it timed out."""
+        now = time.monotonic()
+        for n, fut in list(self._pending.items()):
+            if fut.done():
+                del self._pending[n]
+                if fut.exception() is None and fut.result() is not None:
+                    self.states[n] = fut.result().current_state.label
+        if all(s == 'active' for s in self.states.values()):
+            self.done = True
+            self._node.get_logger().info('graph active: every node it needs is active')
+            return True, ''
+        if now > self._deadline:
+            missing = [f'{n} ({s})' for n, s in self.states.items() if s != 'active']
+            return False, (f'the graph did not become active within {self._timeout_s:g} s: '
+                           f'{", ".join(missing)}')
+        if now >= self._next_poll:
+            self._next_poll = now + 0.5
+            for n, cli in self._clients.items():
+                if n not in self._pending and cli.service_is_ready():
+                    self._pending[n] = cli.call_async(self._req())
+        if now >= self._next_say:
+            self._next_say = now + 5.0
+            active = sum(1 for s in self.states.values() if s == 'active')
+            rest = ', '.join(f'{n}: {s}' for n, s in self.states.items() if s != 'active')
+            self._node.get_logger().info(f'waiting for the graph: {active}/{len(self.states)} '
+                                         f'active ({rest})')
+        return True, ''
 
 
 def _parser() -> argparse.ArgumentParser:
