@@ -3,7 +3,8 @@
 - One fresh ROS_DOMAIN_ID per test session (reserved with domain_coordinator, so parallel runs on
   one machine never cross-talk), ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, ROS logs in a temporary
   folder. Set before any rclpy.init in this process and inherited by every spawned node.
-- ``ros_env`` gives tests the environment for their subprocesses; ``node_logs`` a log folder.
+- ``ros_env`` gives tests the environment for their subprocesses; ``node_logs`` a log folder;
+  ``cpu_burners`` keeps both cores busy with two child processes for the test's duration.
 """
 import os
 from pathlib import Path
@@ -59,3 +60,11 @@ def node_logs(tmp_path) -> Path:
     d = tmp_path / 'logs'
     d.mkdir()
     return d
+
+
+@pytest.fixture
+def cpu_burners():
+    """Two busy child processes (both cores loaded) for the test's duration, killed by PID."""
+    from quad_msgs_tools.testing import CpuBurners
+    with CpuBurners(2) as b:
+        yield b

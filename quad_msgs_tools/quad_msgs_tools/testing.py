@@ -155,3 +155,66 @@ class RosProbe:
 
     def wait_for_subscribers(self, publisher, timeout_sec: float, count: int = 1) -> bool:
         return self.spin_until(lambda: publisher.get_subscription_count() >= count, timeout_sec)
+
+
+def lifecycle_transition(probe: 'RosProbe', node: str, label: str,
+                         timeout_sec: float = 60.0) -> bool | None:
+    """Ask managed ``node`` (a full name, e.g. '/quad/plant_sim') for a transition by label
+    ('configure', 'activate', 'deactivate', 'cleanup', 'shutdown'); its success, or None when
+    the service or the answer did not come within ``timeout_sec``."""
+    from lifecycle_msgs.srv import ChangeState
+    cli = probe.node.create_client(ChangeState, f'{node}/change_state')
+    try:
+        if not probe.spin_until(cli.service_is_ready, timeout_sec):
+            return None
+        req = ChangeState.Request()
+        req.transition.label = label
+        fut = cli.call_async(req)
+        if not probe.spin_until(fut.done, timeout_sec):
+            return None
+        return bool(fut.result().success) if fut.result() is not None else None
+    finally:
+        probe.node.destroy_client(cli)
+
+
+def lifecycle_state(probe: 'RosProbe', node: str, timeout_sec: float = 30.0) -> str | None:
+    """The lifecycle state label of managed ``node`` (None if it does not answer in time)."""
+    from lifecycle_msgs.srv import GetState
+    cli = probe.node.create_client(GetState, f'{node}/get_state')
+    try:
+        if not probe.spin_until(cli.service_is_ready, timeout_sec):
+            return None
+        fut = cli.call_async(GetState.Request())
+        if not probe.spin_until(fut.done, timeout_sec):
+            return None
+        return fut.result().current_state.label if fut.result() is not None else None
+    finally:
+        probe.node.destroy_client(cli)
+
+
+class CpuBurners:
+    """``n`` child processes that each keep one core busy (a loaded machine), stopped by PID.
+
+    Usage::
+
+        with CpuBurners(2):
+            ...   # everything here competes with two busy loops
+    """
+
+    def __init__(self, n: int = 2) -> None:
+        self.n = int(n)
+        self.procs: list[subprocess.Popen] = []
+
+    def __enter__(self) -> 'CpuBurners':
+        for _ in range(self.n):
+            self.procs.append(subprocess.Popen(
+                [sys.executable, '-c', 'while True:\n    pass'], stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for p in self.procs:
+            if p.poll() is None:
+                p.kill()
+            p.wait(timeout=10)
+        self.procs.clear()

@@ -370,9 +370,16 @@ def test_stale_odom_gives_last_resort_failsafe(node_logs, ros_env):
             clock = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)
             odom = probe.node.create_publisher(Odometry, '/quad/odom', qos.SENSOR)
             cli = probe.node.create_client(Trigger, '/quad/takeoff')
-            # stand-ins for the control layers the take-off guard looks for
+            # stand-ins for the control layers the take-off guard looks for: their lifecycle
+            # get_state services answer 'active'
+            from lifecycle_msgs.srv import GetState
+
+            def active(_req, res):
+                res.current_state.id, res.current_state.label = 3, 'active'
+                return res
             for layer in ('angle', 'height', 'position'):
-                probe.collect(Bool, f'/quad/{layer}/enable', qos.LATCHED)
+                probe.node.create_service(GetState, f'/quad/{layer}_controller/get_state',
+                                          active)
             hs = probe.node.create_publisher(String, '/quad/height/state', qos.LATCHED)
             hs.publish(String(data='IDLE'))
             assert probe.wait_for_subscribers(odom, 60.0), exe.output()
@@ -393,9 +400,14 @@ def test_stale_odom_gives_last_resort_failsafe(node_logs, ros_env):
             run(0.5, True)
             assert probe.spin_until(lambda: modes and modes[-1].data == 'LANDED', 10.0)
             assert probe.spin_until(cli.service_is_ready, 20.0)
-            fut = cli.call_async(Trigger.Request())
-            while not fut.done():
-                run(0.05, True)
+            deadline = time.monotonic() + 20.0
+            while True:   # until the executive has seen the stand-ins' lifecycle states
+                fut = cli.call_async(Trigger.Request())
+                while not fut.done():
+                    run(0.05, True)
+                if fut.result().success or 'not active' not in fut.result().message or \
+                        time.monotonic() > deadline:
+                    break
             assert fut.result().success, fut.result().message
             run(0.3, True)
             assert modes[-1].data == 'TAKE_OFF', [m.data for m in modes]

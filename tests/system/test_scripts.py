@@ -118,7 +118,7 @@ def test_graph_stops_everything_on_ctrl_c(tmp_path, short_scenario, ros_env):
     assert (run_dir / 'bag' / 'metadata.yaml').exists(), out  # closed cleanly
 
 
-def test_graph_fails_when_a_node_dies(tmp_path, short_scenario, ros_env):
+def test_graph_fails_when_a_node_refuses_to_configure(tmp_path, short_scenario, ros_env):
     graph = _short_graph(tmp_path, short_scenario)
     res = subprocess.run(
         ['bash', str(REPO / 'ros2_ws' / 'scripts' / 'run_graph.sh'), '--graph', str(graph),
@@ -126,7 +126,9 @@ def test_graph_fails_when_a_node_dies(tmp_path, short_scenario, ros_env):
         capture_output=True, text=True, env=ros_env, timeout=300)
     out = res.stdout + res.stderr
     assert res.returncode == 1, out
-    assert 'height_controller died' in out, out
+    last = [ln for ln in out.splitlines() if 'ERROR' in ln][-1]
+    assert "height_controller refused to configure: parameter 'state_timeout_s'" in last, out
+    assert 'died' not in out, out
     assert 'state_timeout_s' in (tmp_path / 'run' / 'height_controller.log').read_text()
     assert not [n for n, p in _pids(out).items() if _alive(p)], out
 

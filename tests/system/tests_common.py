@@ -1,0 +1,43 @@
+"""Helpers shared by the system tests (not a test module)."""
+import os
+from pathlib import Path
+import re
+
+import yaml
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def pids_started(text: str) -> dict[str, int]:
+    """The PIDs the graph runner says it started ("started NAME (pid N)")."""
+    return {m.group(1): int(m.group(2))
+            for m in re.finditer(r'started (\S+) \(pid (\d+)\)', text)}
+
+
+def alive(pid: int) -> bool:
+    """The process exists and is not a zombie."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:
+        return Path(f'/proc/{pid}/stat').read_text().split()[2] != 'Z'
+    except OSError:
+        return False
+
+
+def short_mission_scenario(folder: Path) -> Path:
+    """A short timetable: take-off, a goal, a 3-point planned mission, landing (~45 s sim)."""
+    mission = folder / 'mission.yaml'
+    mission.write_text(yaml.safe_dump({'waypoints': [[1.5, 0.0, 1.5], [1.5, 1.5, 1.5],
+                                                      [0.0, 1.5, 1.5]]}))
+    sc = folder / 'short.yaml'
+    sc.write_text(yaml.safe_dump({
+        'name': 'short', 'end_after_s': 6.0, 'entries': [
+            {'t': 1.0, 'request': 'takeoff', 'required': True, 'retry_for_s': 5.0},
+            {'t': 5.0, 'request': 'goal', 'x': 1.5, 'y': 0.0, 'z': 1.5, 'yaw_deg': 0.0,
+             'required': True},
+            {'t': 16.0, 'request': 'mission', 'file': str(mission), 'required': True,
+             'retry_for_s': 5.0},
+            {'t': 36.0, 'request': 'land', 'required': True}]}))
+    return sc
