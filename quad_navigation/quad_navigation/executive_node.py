@@ -1,8 +1,14 @@
 """executive: the hybrid Moore automaton that switches the layers and sequences maneuvers.
 
-Runs a 50 Hz timer on sim time around quad_navigation.core.executive (Executive, the transition
-table, PositionSequencer, layer_enables) and the fly-by-wire stick logic of
-quad_navigation.core.fly_by_wire. docs/executive.md has the mode walk-through.
+A thin wrapper: every decision is made by quad_navigation.core.executive_controller
+(ExecutiveController: the transition table, the position sequencer, the fly-by-wire stick logic,
+the landing detector, the loop watchdog, the Moore outputs), the same object the batch twin
+(quad_navigation.core.batch_mission) drives. This node turns messages into its calls on a 50 Hz
+sim-time timer and its effects into messages. docs/executive.md has the mode walk-through.
+
+Lifecycle: managed (quad_msgs_tools.lifecycle); on activation it publishes the mode and every
+enable; ``takeoff`` is refused until the ``takeoff_nodes`` are active (their lifecycle state,
+from transition events and a 1 Hz wall-clock get_state poll), naming the missing one.
 
 Publishes
     mode               std_msgs/String (transient local)  MODE or MODE:SUB, e.g. LANDED, TAKE_OFF,
@@ -33,10 +39,13 @@ Subscribes
     planned_path       nav_msgs/Path (transient local)  plan start (guard) and end (hold after it)
     goal_pose          geometry_msgs/PoseStamped       a position request (GOAL event)
     /joy               sensor_msgs/Joy                 sticks (fly-by-wire) and buttons
+    <node>/transition_event  lifecycle_msgs/TransitionEvent  of each of ``takeoff_nodes``
+Calls
+    <node>/get_state   lifecycle_msgs/GetState         each of ``takeoff_nodes``, 1 Hz wall clock
 Services (std_srvs/Trigger; success=false + the reason when refused, mode unchanged)
     takeoff, land, flip, execute_mission, set_mode_position, set_mode_fly_by_wire, failsafe
 Parameters (ros2_ws/config/navigation.yaml)
-    vehicle.preset, rate_hz, odom_timeout_s, takeoff_height_m, takeoff_tolerance_m,
+    vehicle.preset, takeoff_nodes, rate_hz, odom_timeout_s, takeoff_height_m, takeoff_tolerance_m,
     safe_altitude_m, land_rate_m_s, landed_height_m, landed_speed_m_s, landed_hold_s,
     envelope.xy_max_m, envelope.z_min_m, envelope.z_max_m, ref_republish_period_s,
     mission_start_tolerance_m, loop_arm_timeout_s, loop_timeout_s, failsafe_thrust_fraction,
@@ -60,21 +69,14 @@ from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose, pose_msg
 from quad_msgs_tools.lifecycle import ManagedNode, STATE_LABELS
 from quad_msgs_tools.node_utils import check_envelope, Param, run_node
-from quad_navigation.core.executive import (Event, Executive, LAYERS, layer_enables, Mode,
-                                            PositionRequest, PositionSequencer)
-from quad_navigation.core.fly_by_wire import (apply_deadband, FlyByWire, FlyByWireConfig,
-                                              StickInput, velocity_controller,
-                                              world_to_yaw_frame)
-from quad_navigation.node_common import (attitude_cmd_msg, Freshness, OdomSample, parse_odom,
-                                         wrap_angle)
+from quad_navigation.core.executive import Event, LAYERS, PositionRequest
+from quad_navigation.core.executive_controller import (ExecutiveConfig, ExecutiveController,
+                                                       VehicleSample)
+from quad_navigation.core.fly_by_wire import apply_deadband, FlyByWireConfig, StickInput
+from quad_navigation.node_common import attitude_cmd_msg, Freshness, parse_odom
 
-#: Separator between the mode and its sub-state on ``mode`` (e.g. POSITION:XY).
-SUBSTATE_SEP = ':'
-
-#: looping/state values that mean the open-loop flip has taken the motors.
-LOOP_OPEN_LOOP = ('LIFT_OFF', 'SPIN', 'SPINNING', 'COUNTER_SPIN')
-#: looping/state values that mean the closed loop (angle + height) must come back on.
-LOOP_CLOSED_LOOP = ('CONTROL_ACTIVATION', 'ABORTED')
+_LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
+           'ERROR': DiagnosticStatus.ERROR}
 
 _PARAMS = [
     Param('vehicle.preset', 'os4', 'Vehicle set (mass for the last-resort thrust)',
@@ -137,7 +139,7 @@ _PARAMS = [
 
 
 class ExecutiveNode(ManagedNode):
-    """Thin wrapper: operator inputs -> Events; modes -> layer enables and references."""
+    """Thin wrapper: messages -> ExecutiveController calls; its effects -> messages."""
 
     NODE_NAME = 'executive'
     PARAMS = _PARAMS
@@ -146,38 +148,26 @@ class ExecutiveNode(ManagedNode):
         c = self.cfg
         from quad_plant.core import params as vehicle_sets
         vehicle = getattr(vehicle_sets, f'{c["vehicle.preset"]}_params')()
-        self.weight_n = vehicle.mass_kg * vehicle.gravity_m_s2
-        self.fbw_cfg = FlyByWireConfig(
+        fbw_cfg = FlyByWireConfig(
             k_v_rad_per_m_s=c['fbw.k_v_rad_per_m_s'], v_max_m_s=c['fbw.v_max_m_s'],
             deadband=c['joy.deadband'], scale_x=c['joy.scale_pitch'],
             scale_y=c['joy.scale_roll'], scale_throttle=c['joy.scale_throttle'],
             throttle_rate_m_s=c['fbw.throttle_rate_m_s'])
-        self.exe = Executive(Mode.LANDED)
-        self.fbw = FlyByWire(self.fbw_cfg)
-        self.seq = PositionSequencer(PositionRequest(0.0, 0.0, 0.0, 0.0))
-        self.pos_hold = True           # POSITION holds a point (no request being sequenced)
-        self._pending_goal = PositionRequest(0.0, 0.0, 1.0, 0.0)
-        self._queued_goal: PositionRequest | None = None   # a goal sent during TAKE_OFF
-        self.ref: tuple[float, float, float, float] | None = None   # x, y, z, yaw applied
-        self.ref_pub_s = -1e9
-        self.odom: OdomSample | None = None
+        self.ctl = ExecutiveController(ExecutiveConfig(
+            weight_n=vehicle.mass_kg * vehicle.gravity_m_s2,
+            takeoff_height_m=c['takeoff_height_m'], takeoff_tolerance_m=c['takeoff_tolerance_m'],
+            safe_altitude_m=c['safe_altitude_m'], land_rate_m_s=c['land_rate_m_s'],
+            landed_height_m=c['landed_height_m'], landed_speed_m_s=c['landed_speed_m_s'],
+            landed_hold_s=c['landed_hold_s'],
+            mission_start_tolerance_m=c['mission_start_tolerance_m'],
+            loop_arm_timeout_s=c['loop_arm_timeout_s'], loop_timeout_s=c['loop_timeout_s'],
+            failsafe_thrust_fraction=c['failsafe_thrust_fraction'],
+            yaw_rate_rad_s=c['fbw.yaw_rate_rad_s'], deadband=c['joy.deadband'], fbw=fbw_cfg))
         self.odom_fresh = Freshness('odom', c['odom_timeout_s'])
-        self.height_state = ''
-        self.nav_state = ''
-        self.loop_state = ''
-        self.plan_start: tuple[float, float] | None = None
-        self.plan_end: tuple[float, float] | None = None
+        self.ref_pub_s = -1e9
         self.joy_axes: list[float] = []
         self.joy_buttons: list[int] = []
         self.joy_s = -1e9
-        self.joy_was_active = False
-        self.t_mode_s = 0.0
-        self.t_last_tick: float | None = None
-        self.landed_since: float | None = None
-        self.preflip: tuple[float, float, float, float] | None = None
-        self.failsafe_yaw = 0.0
-        self.last_resort_diag_s = -1e9
-        self.fs_was_stale = False
         self.label = ''
         self.enables: dict[str, bool | None] = {name: None for name in LAYERS}
 
@@ -197,14 +187,16 @@ class ExecutiveNode(ManagedNode):
         self.sub(PoseStamped, topics.GOAL_POSE, self._on_goal, qos.COMMAND)
         if c['joy.enabled']:
             self.sub(Joy, topics.JOY, self._on_joy, qos.COMMAND)
+        ctl = self.ctl
         services = {
-            topics.SRV_TAKEOFF: self._srv_takeoff,
-            topics.SRV_LAND: lambda: self._request(Event.LAND),
-            topics.SRV_FLIP: self._srv_flip,
-            topics.SRV_EXECUTE_MISSION: self._srv_execute,
-            topics.SRV_SET_MODE_POSITION: lambda: self._request(Event.SET_POSITION),
-            topics.SRV_SET_MODE_FLY_BY_WIRE: lambda: self._request(Event.SET_FLY_BY_WIRE),
-            topics.SRV_FAILSAFE: lambda: self._request(Event.FAILSAFE),
+            topics.SRV_TAKEOFF: lambda: ctl.takeoff(self.now_s(), self._missing_layers()),
+            topics.SRV_LAND: lambda: ctl.request(Event.LAND, self.now_s()),
+            topics.SRV_FLIP: lambda: ctl.flip(self.now_s()),
+            topics.SRV_EXECUTE_MISSION: lambda: ctl.execute_mission(self.now_s()),
+            topics.SRV_SET_MODE_POSITION: lambda: ctl.request(Event.SET_POSITION, self.now_s()),
+            topics.SRV_SET_MODE_FLY_BY_WIRE: lambda: ctl.request(Event.SET_FLY_BY_WIRE,
+                                                                 self.now_s()),
+            topics.SRV_FAILSAFE: lambda: ctl.request(Event.FAILSAFE, self.now_s()),
         }
         for name, fn in services.items():
             self.service(Trigger, name, self._trigger(name, fn), inactive=self._inactive)
@@ -227,206 +219,132 @@ class ExecutiveNode(ManagedNode):
         self._poll_node_states()
         self.get_logger().info(f'executive active in {self.label}')
 
+    # --- helpers ---------------------------------------------------------------------------
     def _inactive(self, request, response):
         response.success = False
         response.message = 'the executive is not active (lifecycle)'
         return response
 
-    # --- helpers ---------------------------------------------------------------------------
+    def _refresh(self) -> None:
+        """The state's freshness now (requests between two ticks see the current value)."""
+        self.ctl.fresh = self.ctl.state is not None and self.odom_fresh.fresh(self.now_s())
+
     def _trigger(self, name, fn):
         def cb(request, response):
+            self._refresh()
             ok, message = fn()
+            self._apply_outputs()
             response.success = bool(ok)
             response.message = message
             return response
         cb.__name__ = f'srv_{name}'
         return cb
 
-    def _refuse(self, what: str, reason: str) -> tuple[bool, str]:
-        self.get_logger().warning(f'{what} refused: {reason}')
-        self.diag.report(DiagnosticStatus.WARN, f'{what} refused: {reason}', name='request',
-                         mode=self.label)
-        return False, reason
-
-    def _request(self, event: Event, **ctx) -> tuple[bool, str]:
-        """Process one event; on success perform its action and publish. (ok, message)."""
-        res = self.exe.process(event, **ctx)
-        if not res.accepted:
-            return self._refuse(event.value, res.reason)
-        self._on_transition(res)
-        return True, f'{res.source.value} -> {res.target.value} ({res.row})'
-
-    def _fresh(self) -> bool:
-        return self.odom is not None and self.odom_fresh.fresh(self.now_s())
-
-    def _hovering(self) -> bool:
-        return self.height_state == 'HOVER'
-
-    def _current_pose(self) -> tuple[float, float, float, float]:
-        if self.odom is None:
-            return (0.0, 0.0, 0.0, 0.0)
-        p = self.odom.position_m
-        return (float(p[0]), float(p[1]), float(p[2]), self.odom.yaw_rad)
-
-    def _ref_or_pose(self) -> tuple[float, float, float, float]:
-        return self.ref if self.ref is not None else self._current_pose()
-
-    def _set_ref(self, x: float, y: float, z: float, yaw: float, force: bool = False) -> None:
-        new = (float(x), float(y), float(z), wrap_angle(float(yaw)))
-        if force or self.ref is None or any(abs(a - b) > 1e-6 for a, b in zip(new, self.ref)):
-            self.ref = new
-            self._publish_ref()
-
-    def _publish_ref(self) -> None:
-        if self.ref is None:
-            return
-        self.pub_ref.publish(pose_msg(self.get_clock().now().to_msg(), topics.WORLD_FRAME,
-                                      *self.ref))
-        self.ref_pub_s = self.now_s()
-
-    def _hold(self, x: float, y: float, z: float, yaw: float) -> None:
-        """POSITION holds a point: the sequencer is reset to it (no sequencing)."""
-        self.seq.reset(PositionRequest(x, y, z, wrap_angle(yaw)))
-        self.pos_hold = True
-        self._set_ref(x, y, z, yaw)
-
-    # --- transitions -----------------------------------------------------------------------
-    def _on_transition(self, res) -> None:
-        now = self.now_s()
-        if res.source is Mode.TAKE_OFF and res.target is not Mode.POSITION:
-            self._queued_goal = None   # take-off did not complete: forget the queued goal
-        self.t_mode_s = now
-        self.landed_since = None
-        x, y, z, yaw = self._current_pose()
-        rx, ry, rz, ryaw = self._ref_or_pose()
-        act = res.action
-        if act == 'hold_xy_climb_to_takeoff_height':
-            self._set_ref(x, y, self.cfg['takeoff_height_m'], yaw)
-        elif act == 'hold_current_position':
-            if res.source is Mode.TAKE_OFF:
-                self._hold(rx, ry, rz, ryaw)
-            elif res.source is Mode.FLY_BY_WIRE:
-                self._hold(x, y, self.fbw.z_ref_m, ryaw)
-            else:
-                self._hold(x, y, rz, ryaw)
-        elif act == 'cancel_mission_hold_current_position':
-            self._hold(x, y, rz, ryaw)
-        elif act in ('sequence_goal', 'cancel_mission_sequence_goal'):
-            goal = self._pending_goal
-            if res.source is not Mode.POSITION:
-                self.seq.reset(PositionRequest(x, y, rz, ryaw))
-            self.seq.set_request(goal)
-            self.pos_hold = False
-            self._sequence()
-        elif act in ('start_fly_by_wire', 'cancel_mission_start_fly_by_wire'):
-            self.fbw.reset(rz)
-            self._set_ref(x, y, rz, ryaw)
-        elif act == 'start_mission':
-            self._set_ref(rx, ry, rz, ryaw)
-        elif act == 'hold_final_waypoint':
-            ex, ey = self.plan_end if self.plan_end is not None else (x, y)
-            self._hold(ex, ey, rz, ryaw)
-        elif act == 'start_flip_store_position':
-            self.preflip = (rx, ry, rz, ryaw)
-        elif act == 'return_to_preflip_position':
-            px, py, pz, pyaw = self.preflip if self.preflip is not None else (x, y, rz, ryaw)
-            self.seq.reset(PositionRequest(px, py, pz, pyaw))
-            self.seq.set_request(PositionRequest(px, py, pz, pyaw))
-            self.pos_hold = False
-            self._sequence()
-        elif act == 'descend_at_current_xy':
-            self._set_ref(x, y, min(rz, z + 0.1), ryaw)
-        elif act == 'level_descent':
-            self.failsafe_yaw = ryaw if self.ref is not None else yaw
-            self._set_ref(x, y, min(rz, z + 0.1) if self._fresh() else rz, ryaw)
-        elif act == 'motors_off':
-            self.fbw.reset(0.0)
-        msg = f'{res.source.value} -> {res.target.value} on {res.event.value} ({res.row})'
-        self.get_logger().info(f'transition {msg}')
-        self.diag.report(DiagnosticStatus.OK, f'transition {msg}', name='transition',
-                         action=act, t_s=now)
-        self._apply_outputs()
-
-    def _substate(self) -> str:
-        mode = self.exe.mode
-        if mode is Mode.POSITION:
-            return 'HOLD' if self.pos_hold else self.seq.substate.value
-        if mode is Mode.FLY_BY_WIRE:
-            return self.fbw.phase.value
-        if mode is Mode.LOOPING:
-            return self.loop_state if self.loop_state in LOOP_OPEN_LOOP + LOOP_CLOSED_LOOP \
-                else 'ARMING'
-        if mode is Mode.FAILSAFE:
-            return 'DESCENT' if self._fresh() else 'LAST_RESORT'
-        return ''
-
-    def _layer_enables(self) -> dict[str, bool]:
-        mode = self.exe.mode
-        if mode is Mode.LOOPING:
-            if self.loop_state in LOOP_OPEN_LOOP:
-                return layer_enables(mode)
-            if self.loop_state in LOOP_CLOSED_LOOP:
-                return layer_enables(mode, 'CONTROL_ACTIVATION')
-            # ARMING: the looping node is subscribing to imu; POSITION keeps flying meanwhile
-            out = layer_enables(Mode.POSITION)
-            out['looping'] = True
-            return out
-        return layer_enables(mode)
-
     def _apply_outputs(self) -> None:
-        """Publish the layer enables that changed and the mode label if it changed."""
-        for name, on in self._layer_enables().items():
+        """Carry out the controller's effects, then publish the enables and the mode label that
+        changed."""
+        stamp = self.get_clock().now().to_msg()
+        for e in self.ctl.drain():
+            if e.kind == 'position_ref':
+                self._publish_ref(e.value)
+            elif e.kind == 'velocity_ref':
+                tw = TwistStamped()
+                tw.header.stamp = stamp
+                tw.header.frame_id = topics.BODY_FRAME
+                tw.twist.linear.x, tw.twist.linear.y, tw.twist.angular.z = e.value
+                self.pub_vel.publish(tw)
+            elif e.kind == 'attitude_cmd':
+                self.pub_att.publish(attitude_cmd_msg(stamp, *e.value))
+            elif e.kind == 'thrust_cmd':
+                w = WrenchStamped()
+                w.header.stamp = stamp
+                w.header.frame_id = topics.BODY_FRAME
+                w.wrench.force.z = float(e.value)
+                self.pub_thrust.publish(w)
+            elif e.kind == 'diag':
+                level, name, message, values = e.value
+                self.diag.report(_LEVELS[level], message, name=name, **values)
+            elif e.kind == 'log':   # one call site per severity (rclpy requires it)
+                level, text = e.value
+                if level == 'info':
+                    self.get_logger().info(text)
+                elif level == 'warning':
+                    self.get_logger().warning(text)
+                else:
+                    self.get_logger().error(text)
+        for name, on in self.ctl.enables().items():
             if self.enables[name] != on:
                 self.enables[name] = on
                 self.pub_enable[name].publish(Bool(data=on))
-        sub = self._substate()
-        label = self.exe.mode.value + (f'{SUBSTATE_SEP}{sub}' if sub else '')
+        label = self.ctl.label()
         if label != self.label:
             self.label = label
             self.pub_mode.publish(String(data=label))
             self.get_logger().info(f'mode {label}')
 
+    def _publish_ref(self, ref) -> None:
+        self.pub_ref.publish(pose_msg(self.get_clock().now().to_msg(), topics.WORLD_FRAME, *ref))
+        self.ref_pub_s = self.now_s()
+
+    def _missing_layers(self) -> list[str]:
+        return [f'{n} ({self.node_states.get(n, "unknown")})' for n in self.cfg['takeoff_nodes']
+                if self.node_states.get(n) != 'active']
+
+    # --- lifecycle states of the nodes the executive needs ---------------------------------
+    def _on_transition_event(self, node: str, msg: TransitionEvent) -> None:
+        self.node_states[node] = STATE_LABELS.get(msg.goal_state.id, msg.goal_state.label)
+
+    def _poll_node_states(self) -> None:
+        """Ask every needed node for its lifecycle state (answers update node_states)."""
+        for n, cli in self._state_clients.items():
+            if not cli.service_is_ready():
+                self.node_states[n] = 'unknown'
+                continue
+            if n in self._state_pending:
+                continue
+            fut = cli.call_async(GetState.Request())
+            self._state_pending.add(n)
+
+            def done(f, n=n):
+                self._state_pending.discard(n)
+                if f.exception() is None and f.result() is not None:
+                    self.node_states[n] = f.result().current_state.label
+            fut.add_done_callback(done)
+
     # --- inputs ----------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
         try:
-            self.odom = parse_odom(msg)
+            o = parse_odom(msg)
         except ValueError as exc:
             self.diag.report(DiagnosticStatus.ERROR, f'odom refused: {exc}', name='odom')
             return
+        self.ctl.set_state(VehicleSample(o.t_s, o.position_m, o.velocity_m_s, o.yaw_rad))
         if self.odom_fresh.touch(self.now_s()):
             self.diag.report(DiagnosticStatus.OK, 'odom fresh again', name='odom')
 
     def _on_height(self, msg: String) -> None:
-        self.height_state = msg.data
+        self.ctl.set_height_state(msg.data)
 
     def _on_plan(self, msg: Path) -> None:
         if msg.poses:
             a, b = msg.poses[0].pose.position, msg.poses[-1].pose.position
-            self.plan_start, self.plan_end = (a.x, a.y), (b.x, b.y)
+            self.ctl.set_plan((a.x, a.y), (b.x, b.y))
         else:
-            self.plan_start = self.plan_end = None
+            self.ctl.set_plan(None, None)
 
     def _on_nav(self, msg: String) -> None:
-        self.nav_state = msg.data
-        if self.active and self.exe.mode is Mode.TRAJECTORY and msg.data == 'DONE':
-            self._request(Event.MISSION_DONE)
+        if self.active:
+            self.ctl.set_nav_state(msg.data, self.now_s())
+            self._apply_outputs()
+        else:
+            self.ctl.nav_state = msg.data
 
     def _on_loop(self, msg: String) -> None:
-        self.loop_state = msg.data
-        if not self.active or self.exe.mode is not Mode.LOOPING:
-            return
-        if msg.data == 'DONE':
-            self._request(Event.LOOP_DONE)
-        elif msg.data == 'RECOVERED':
-            self._request(Event.LOOP_ABORTED)
-        elif msg.data.startswith('REFUSED'):
-            self.diag.report(DiagnosticStatus.WARN, f'looping node refused the flip: '
-                             f'{msg.data}', name='request')
-            self._request(Event.LOOP_ABORTED)
-        else:
-            if msg.data in LOOP_CLOSED_LOOP and self.preflip is not None:
-                self._set_ref(*self.preflip, force=True)   # before the height layer is on
+        if self.active:
+            self.ctl.set_loop_state(msg.data, self.now_s())
             self._apply_outputs()
+        else:
+            self.ctl.loop_state = msg.data
 
     def _on_goal(self, msg: PoseStamped) -> None:
         try:
@@ -438,18 +356,12 @@ class ExecutiveNode(ManagedNode):
             check_envelope(x, y, z, c['envelope.xy_max_m'], c['envelope.z_min_m'],
                            c['envelope.z_max_m'])
         except ValueError as exc:
-            self._refuse('goal_pose', str(exc))
+            self.ctl.refuse('goal_pose', str(exc))
+            self._apply_outputs()
             return
-        self._pending_goal = PositionRequest(x, y, z, yaw)
-        if self.exe.mode is Mode.TAKE_OFF:
-            # an operator who sends a goal while the vehicle is still climbing to the take-off
-            # height means "go there next": keep it and sequence it once take-off is done
-            self._queued_goal = self._pending_goal
-            self.diag.report(DiagnosticStatus.OK, f'goal ({x:g}, {y:g}, {z:g}) queued until '
-                             'take-off completes', name='request', mode=self.label)
-            self.get_logger().info('goal queued until take-off completes')
-            return
-        self._request(Event.GOAL)   # in POSITION a new goal restarts the sequence
+        self._refresh()
+        self.ctl.goal(PositionRequest(x, y, z, yaw), self.now_s())
+        self._apply_outputs()
 
     def _on_joy(self, msg: Joy) -> None:
         self.joy_axes = [float(a) if math.isfinite(a) else 0.0 for a in msg.axes]
@@ -458,17 +370,19 @@ class ExecutiveNode(ManagedNode):
                    if b and (i >= len(self.joy_buttons) or not self.joy_buttons[i])]
         self.joy_buttons = new_buttons
         self.joy_s = self.now_s()
-        c = self.cfg
+        self._refresh()
+        c, ctl, t = self.cfg, self.ctl, self.now_s()
         for i in pressed:
             if i == c['joy.button_takeoff']:
-                self._srv_takeoff()
+                ctl.takeoff(t, self._missing_layers())
             elif i == c['joy.button_land']:
-                self._request(Event.LAND)
+                ctl.request(Event.LAND, t)
             elif i == c['joy.button_flip']:
-                self._srv_flip()
+                ctl.flip(t)
             elif i == c['joy.button_mode']:
-                self._request(Event.SET_POSITION if self.exe.mode is Mode.FLY_BY_WIRE
-                              else Event.SET_FLY_BY_WIRE)
+                ctl.toggle_mode(t)
+        if pressed:
+            self._apply_outputs()
 
     def _axis(self, name: str) -> float:
         i = self.cfg[f'joy.axis_{name}']
@@ -483,190 +397,17 @@ class ExecutiveNode(ManagedNode):
                              self.cfg['joy.deadband'])
         return sticks, yaw
 
-    # --- services --------------------------------------------------------------------------
-    def _srv_takeoff(self) -> tuple[bool, str]:
-        if self.exe.mode is Mode.LANDED:
-            missing = [f'{n} ({self.node_states.get(n, "unknown")})'
-                       for n in self.cfg['takeoff_nodes']
-                       if self.node_states.get(n) != 'active']
-            if not missing and not self.height_state:
-                missing = ['height_controller (no height/state yet)']
-            if missing:
-                return self._refuse(Event.TAKEOFF.value,
-                                    f'control layers not active: {", ".join(missing)}')
-        return self._request(Event.TAKEOFF, state_fresh=self._fresh())
-
-    # --- lifecycle states of the nodes the executive needs ---------------------------------
-    def _on_transition_event(self, node: str, msg: TransitionEvent) -> None:
-        self.node_states[node] = STATE_LABELS.get(msg.goal_state.id, msg.goal_state.label)
-
-    def _poll_node_states(self) -> None:
-        """Ask every needed node for its lifecycle state (answers update node_states)."""
-        for n, cli in self._state_clients.items():
-            if n in self._state_pending or not cli.service_is_ready():
-                if not cli.service_is_ready():
-                    self.node_states[n] = 'unknown'
-                continue
-            fut = cli.call_async(GetState.Request())
-            self._state_pending.add(n)
-
-            def done(f, n=n):
-                self._state_pending.discard(n)
-                if f.exception() is None and f.result() is not None:
-                    self.node_states[n] = f.result().current_state.label
-            fut.add_done_callback(done)
-
-    def _srv_flip(self) -> tuple[bool, str]:
-        z = self._current_pose()[2] if self.odom is not None else 0.0
-        return self._request(Event.FLIP, hovering=self._hovering(), altitude_m=z,
-                             safe_altitude_m=self.cfg['safe_altitude_m'])
-
-    def _srv_execute(self) -> tuple[bool, str]:
-        plan_ready = self.nav_state == 'PLANNED'
-        if plan_ready and self.exe.mode is Mode.POSITION and self.plan_start is not None \
-                and self.odom is not None:
-            d = math.hypot(self.plan_start[0] - self.odom.position_m[0],
-                           self.plan_start[1] - self.odom.position_m[1])
-            if d > self.cfg['mission_start_tolerance_m']:
-                return self._refuse(
-                    Event.MISSION_EXECUTE.value,
-                    f'vehicle {d:.2f} m from the planned start (tolerance '
-                    f'{self.cfg["mission_start_tolerance_m"]:g} m): send the waypoints again')
-        return self._request(Event.MISSION_EXECUTE, plan_ready=plan_ready,
-                             hovering=self._hovering())
-
     # --- the 50 Hz tick --------------------------------------------------------------------
     def _tick(self) -> None:
         now = self.now_s()
-        dt = 0.0 if self.t_last_tick is None else max(0.0, now - self.t_last_tick)
-        self.t_last_tick = now
-        mode = self.exe.mode
-        if self.odom_fresh.check(now):
-            self.diag.report(DiagnosticStatus.ERROR, f'odom stale for '
-                             f'{self.odom_fresh.timeout_s:g} s', name='odom', mode=self.label)
-            if mode is not Mode.LANDED and mode is not Mode.FAILSAFE:
-                self._request(Event.STALE_STATE)
-                mode = self.exe.mode
+        went_stale = self.odom_fresh.check(now)
+        fresh = self.ctl.state is not None and self.odom_fresh.fresh(now)
         sticks, yaw_stick = self._sticks()
-        active = (abs(apply_deadband(sticks.x, self.cfg['joy.deadband'])) > 0.0
-                  or abs(apply_deadband(sticks.y, self.cfg['joy.deadband'])) > 0.0
-                  or abs(apply_deadband(sticks.throttle, self.cfg['joy.deadband'])) > 0.0
-                  or yaw_stick != 0.0)
-        if active and not self.joy_was_active and mode is not Mode.FLY_BY_WIRE:
-            self._request(Event.JOY_ACTIVE)   # refused (with a reason) where not allowed
-            mode = self.exe.mode
-        self.joy_was_active = active
-        o = self.odom
-        if o is not None:
-            if mode is Mode.TAKE_OFF:
-                if self._hovering() and self.ref is not None and \
-                        abs(o.position_m[2] - self.ref[2]) < self.cfg['takeoff_tolerance_m']:
-                    self._request(Event.TAKEOFF_DONE)
-                    if self._queued_goal is not None and self.exe.mode is Mode.POSITION:
-                        self._pending_goal, self._queued_goal = self._queued_goal, None
-                        self._request(Event.GOAL)
-            elif mode is Mode.POSITION and not self.pos_hold:
-                self._sequence()
-            elif mode is Mode.FLY_BY_WIRE:
-                self._fly_by_wire(now, dt, sticks, yaw_stick)
-            elif mode in (Mode.LANDING, Mode.FAILSAFE):
-                self._descend(now, dt, mode)
-            elif mode is Mode.LOOPING:
-                self._looping_watch(now)
-        if self.exe.mode is Mode.FAILSAFE:
-            self._failsafe_outputs()
-        if now - self.ref_pub_s >= self.cfg['ref_republish_period_s'] and \
-                self.exe.mode is not Mode.LANDED:
-            self._publish_ref()
+        self.ctl.tick(now, sticks, yaw_stick, state_fresh=fresh, went_stale=went_stale)
         self._apply_outputs()
-
-    def _sequence(self) -> None:
-        o = self.odom
-        if o is None:
-            return
-        out = self.seq.update(None, o.position_m, o.velocity_m_s, o.yaw_rad, self.height_state)
-        self._set_ref(*out.position_ref_m, out.yaw_ref_rad)
-
-    def _fly_by_wire(self, now: float, dt: float, sticks: StickInput, yaw_stick: float) -> None:
-        o = self.odom
-        cmd = self.fbw.update(now, sticks, o.position_m, o.velocity_m_s, o.yaw_rad)
-        _, _, _, ryaw = self._ref_or_pose()
-        yaw_rate = self.cfg['fbw.yaw_rate_rad_s'] * yaw_stick
-        ryaw = wrap_angle(ryaw + yaw_rate * dt)
-        tw = TwistStamped()
-        tw.header.stamp = self.get_clock().now().to_msg()
-        tw.header.frame_id = topics.BODY_FRAME
-        tw.twist.linear.x, tw.twist.linear.y = cmd.v_ref_body_m_s
-        tw.twist.angular.z = yaw_rate
-        self.pub_vel.publish(tw)
-        x, y = float(o.position_m[0]), float(o.position_m[1])
-        if self.ref is None or abs(cmd.z_ref_m - self.ref[2]) > 1e-6 or \
-                abs(wrap_angle(ryaw - self.ref[3])) > 1e-6:
-            self._set_ref(x, y, cmd.z_ref_m, ryaw)
-        else:
-            self.ref = (x, y, self.ref[2], self.ref[3])
-        if cmd.hold_request is not None:
-            self._request(Event.SET_POSITION)
-
-    def _descend(self, now: float, dt: float, mode: Mode) -> None:
-        o = self.odom
-        if mode is Mode.FAILSAFE and not self._fresh():
-            self.fs_was_stale = True
-            return
-        x, y, rz, ryaw = self._ref_or_pose()
-        if self.fs_was_stale:   # odom is back: descend from where the vehicle is now
-            self.fs_was_stale = False
-            rz = min(rz, float(o.position_m[2]))
-        rz = max(0.0, rz - self.cfg['land_rate_m_s'] * dt)
-        if mode is Mode.LANDING:
-            self._set_ref(x, y, rz, ryaw)
-        else:
-            self._set_ref(float(o.position_m[0]), float(o.position_m[1]), rz, ryaw)
-        on_ground = (o.position_m[2] < self.cfg['landed_height_m']
-                     and float(abs(o.velocity_m_s).max()) < self.cfg['landed_speed_m_s'])
-        if not on_ground:
-            self.landed_since = None
-        elif self.landed_since is None:
-            self.landed_since = now
-        elif now - self.landed_since >= self.cfg['landed_hold_s']:
-            self._request(Event.LANDED)
-
-    def _looping_watch(self, now: float) -> None:
-        age = now - self.t_mode_s
-        if self.loop_state not in LOOP_OPEN_LOOP + LOOP_CLOSED_LOOP and \
-                age > self.cfg['loop_arm_timeout_s']:
-            self.diag.report(DiagnosticStatus.ERROR, f'the looping node did not start the flip '
-                             f'within {self.cfg["loop_arm_timeout_s"]:g} s', name='request')
-            self._request(Event.LOOP_ABORTED)
-        elif age > self.cfg['loop_timeout_s']:
-            self.diag.report(DiagnosticStatus.ERROR, f'flip not finished within '
-                             f'{self.cfg["loop_timeout_s"]:g} s', name='request')
-            self._request(Event.FAILSAFE)
-
-    def _failsafe_outputs(self) -> None:
-        """FAILSAFE: the executive drives the attitude (position/navigation layers are off)."""
-        stamp = self.get_clock().now().to_msg()
-        o = self.odom
-        if self._fresh():
-            v_body = world_to_yaw_frame(o.velocity_m_s[:2], o.yaw_rad)
-            roll, pitch, _ = velocity_controller((0.0, 0.0), v_body, self.fbw_cfg)
-            self.pub_att.publish(attitude_cmd_msg(stamp, roll, pitch, self.failsafe_yaw))
-            return
-        # stale odom: publisher of last resort -- level attitude and a reduced collective
-        self.pub_att.publish(attitude_cmd_msg(stamp, 0.0, 0.0, self.failsafe_yaw))
-        w = WrenchStamped()
-        w.header.stamp = stamp
-        w.header.frame_id = topics.BODY_FRAME
-        w.wrench.force.z = self.cfg['failsafe_thrust_fraction'] * self.weight_n
-        self.pub_thrust.publish(w)
-        now = self.now_s()
-        if now - self.last_resort_diag_s >= 1.0:
-            self.last_resort_diag_s = now
-            self.diag.report(DiagnosticStatus.ERROR,
-                             'odom stale: the executive publishes a level attitude_cmd and a '
-                             f'{self.cfg["failsafe_thrust_fraction"]:.0%} m g thrust_cmd '
-                             '(publisher of last resort)', name='failsafe',
-                             thrust_n=w.wrench.force.z)
+        if now - self.ref_pub_s >= self.cfg['ref_republish_period_s'] and \
+                self.ctl.ref is not None and self.ctl.mode.value != 'LANDED':
+            self._publish_ref(self.ctl.ref)
 
 
 NODE_CLASS = ExecutiveNode

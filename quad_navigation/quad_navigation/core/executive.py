@@ -23,6 +23,7 @@ import numpy as np
 __all__ = [
     'Mode',
     'Event',
+    'Action',
     'Transition',
     'TransitionResult',
     'TRANSITIONS',
@@ -70,6 +71,27 @@ class Event(enum.Enum):
     LANDED = 'LANDED'
     FAILSAFE = 'FAILSAFE'
     STALE_STATE = 'STALE_STATE'
+
+
+class Action(str, enum.Enum):
+    """What a transition does on entry, performed by the ExecutiveController (one place for the
+    node graph and the batch twin). The value is the action's name in logs and diagnostics."""
+
+    NONE = 'none'
+    CLIMB_TO_TAKEOFF_HEIGHT = 'hold_xy_climb_to_takeoff_height'
+    HOLD_CURRENT_POSITION = 'hold_current_position'
+    CANCEL_MISSION_HOLD = 'cancel_mission_hold_current_position'
+    SEQUENCE_GOAL = 'sequence_goal'
+    CANCEL_MISSION_SEQUENCE_GOAL = 'cancel_mission_sequence_goal'
+    START_FLY_BY_WIRE = 'start_fly_by_wire'
+    CANCEL_MISSION_START_FLY_BY_WIRE = 'cancel_mission_start_fly_by_wire'
+    START_MISSION = 'start_mission'
+    HOLD_FINAL_WAYPOINT = 'hold_final_waypoint'
+    START_FLIP = 'start_flip_store_position'
+    RETURN_TO_PREFLIP = 'return_to_preflip_position'
+    DESCEND_AT_CURRENT_XY = 'descend_at_current_xy'
+    LEVEL_DESCENT = 'level_descent'
+    MOTORS_OFF = 'motors_off'
 
 
 #: Layer names used by layer_enables (the `<layer>/enable` topics).
@@ -130,7 +152,7 @@ class Transition:
         event: triggering event.
         guard: ctx -> (ok, reason); the row is refused with reason when ok is False.
         target: mode entered.
-        action: name of the reset/action the wrapper performs on the transition (or '').
+        action: the Action performed on the transition (Action.NONE: nothing).
     """
 
     name: str
@@ -138,59 +160,63 @@ class Transition:
     event: Event
     guard: Guard
     target: Mode
-    action: str = ''
+    action: Action = Action.NONE
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.action, Action):   # a row written with the action's name
+            object.__setattr__(self, 'action', Action(self.action))
 
 
 def _rows() -> Tuple[Transition, ...]:
-    m, e = Mode, Event
+    m, e, a = Mode, Event, Action
     rows: List[Transition] = [
         Transition('takeoff', m.LANDED, e.TAKEOFF, _state_fresh, m.TAKE_OFF,
-                   'hold_xy_climb_to_takeoff_height'),
+                   a.CLIMB_TO_TAKEOFF_HEIGHT),
         Transition('takeoff_done', m.TAKE_OFF, e.TAKEOFF_DONE, _always, m.POSITION,
-                   'hold_current_position'),
-        Transition('goal', m.POSITION, e.GOAL, _always, m.POSITION, 'sequence_goal'),
+                   a.HOLD_CURRENT_POSITION),
+        Transition('goal', m.POSITION, e.GOAL, _always, m.POSITION, a.SEQUENCE_GOAL),
         Transition('goal_from_fly_by_wire', m.FLY_BY_WIRE, e.GOAL, _always, m.POSITION,
-                   'sequence_goal'),
+                   a.SEQUENCE_GOAL),
         Transition('goal_cancels_mission', m.TRAJECTORY, e.GOAL, _always, m.POSITION,
-                   'cancel_mission_sequence_goal'),
+                   a.CANCEL_MISSION_SEQUENCE_GOAL),
         Transition('joy_from_position', m.POSITION, e.JOY_ACTIVE, _always, m.FLY_BY_WIRE,
-                   'start_fly_by_wire'),
+                   a.START_FLY_BY_WIRE),
         Transition('joy_in_fly_by_wire', m.FLY_BY_WIRE, e.JOY_ACTIVE, _always,
-                   m.FLY_BY_WIRE, ''),
+                   m.FLY_BY_WIRE, a.NONE),
         Transition('joy_overrides_mission', m.TRAJECTORY, e.JOY_ACTIVE, _always,
-                   m.FLY_BY_WIRE, 'cancel_mission_start_fly_by_wire'),
+                   m.FLY_BY_WIRE, a.CANCEL_MISSION_START_FLY_BY_WIRE),
         Transition('set_fly_by_wire', m.POSITION, e.SET_FLY_BY_WIRE, _always, m.FLY_BY_WIRE,
-                   'start_fly_by_wire'),
+                   a.START_FLY_BY_WIRE),
         Transition('set_fly_by_wire_from_mission', m.TRAJECTORY, e.SET_FLY_BY_WIRE, _always,
-                   m.FLY_BY_WIRE, 'cancel_mission_start_fly_by_wire'),
+                   m.FLY_BY_WIRE, a.CANCEL_MISSION_START_FLY_BY_WIRE),
         Transition('set_position', m.FLY_BY_WIRE, e.SET_POSITION, _always, m.POSITION,
-                   'hold_current_position'),
+                   a.HOLD_CURRENT_POSITION),
         Transition('set_position_from_mission', m.TRAJECTORY, e.SET_POSITION, _always,
-                   m.POSITION, 'cancel_mission_hold_current_position'),
+                   m.POSITION, a.CANCEL_MISSION_HOLD),
         Transition('set_position_in_position', m.POSITION, e.SET_POSITION, _always,
-                   m.POSITION, 'hold_current_position'),
+                   m.POSITION, a.HOLD_CURRENT_POSITION),
         Transition('mission_execute', m.POSITION, e.MISSION_EXECUTE,
-                   _all(_plan_ready, _hovering), m.TRAJECTORY, 'start_mission'),
+                   _all(_plan_ready, _hovering), m.TRAJECTORY, a.START_MISSION),
         Transition('mission_done', m.TRAJECTORY, e.MISSION_DONE, _always, m.POSITION,
-                   'hold_final_waypoint'),
+                   a.HOLD_FINAL_WAYPOINT),
         Transition('flip', m.POSITION, e.FLIP, _all(_hovering, _safe_altitude), m.LOOPING,
-                   'start_flip_store_position'),
+                   a.START_FLIP),
         Transition('loop_done', m.LOOPING, e.LOOP_DONE, _always, m.POSITION,
-                   'return_to_preflip_position'),
+                   a.RETURN_TO_PREFLIP),
         Transition('loop_aborted', m.LOOPING, e.LOOP_ABORTED, _always, m.POSITION,
-                   'return_to_preflip_position'),
-        Transition('landed', m.LANDING, e.LANDED, _always, m.LANDED, 'motors_off'),
-        Transition('failsafe_landed', m.FAILSAFE, e.LANDED, _always, m.LANDED, 'motors_off'),
+                   a.RETURN_TO_PREFLIP),
+        Transition('landed', m.LANDING, e.LANDED, _always, m.LANDED, a.MOTORS_OFF),
+        Transition('failsafe_landed', m.FAILSAFE, e.LANDED, _always, m.LANDED, a.MOTORS_OFF),
     ]
     for src in (m.TAKE_OFF, m.POSITION, m.FLY_BY_WIRE, m.TRAJECTORY):
         rows.append(Transition(f'land_from_{src.value.lower()}', src, e.LAND, _always,
-                               m.LANDING, 'descend_at_current_xy'))
+                               m.LANDING, a.DESCEND_AT_CURRENT_XY))
     for src in Mode:
         rows.append(Transition(f'failsafe_from_{src.value.lower()}', src, e.FAILSAFE, _always,
-                               m.FAILSAFE, 'level_descent'))
+                               m.FAILSAFE, a.LEVEL_DESCENT))
         if src is not m.LANDED:
             rows.append(Transition(f'stale_state_in_{src.value.lower()}', src, e.STALE_STATE,
-                                   _always, m.FAILSAFE, 'level_descent'))
+                                   _always, m.FAILSAFE, a.LEVEL_DESCENT))
     return tuple(rows)
 
 
@@ -247,7 +273,7 @@ class TransitionResult:
         source: mode before.
         target: mode after (== source when refused).
         row: name of the matching row ('' when no row matched).
-        action: the row's action ('' when refused).
+        action: the row's Action (Action.NONE when refused).
     """
 
     accepted: bool
@@ -256,7 +282,7 @@ class TransitionResult:
     source: Mode
     target: Mode
     row: str = ''
-    action: str = ''
+    action: Action = Action.NONE
 
 
 class Executive:

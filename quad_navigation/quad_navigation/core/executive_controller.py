@@ -1,0 +1,516 @@
+"""The executive's behaviour, ROS-free: one implementation for the node graph and the batch twin.
+
+:class:`ExecutiveController` wraps the transition table (:mod:`.executive`) with everything a
+mode does: the take-off and landing checks, the position sequencer (z -> xy -> yaw), the
+fly-by-wire stick logic, the descent of LANDING / FAILSAFE, the loop watchdog, the flip's
+store-and-return of the pre-flip position, the Moore outputs (``<layer>/enable`` per mode and
+looping sub-state, the ``mode`` label with its sub-state) and the last-resort commands of
+FAILSAFE with a stale state. Every :class:`.executive.Action` of the table is performed here, in
+one place.
+
+The executive node (quad_navigation/executive_node.py) turns messages into calls and
+:class:`Effect` records into messages; the batch twin (:mod:`.batch_mission`) makes the same
+calls on a fixed schedule and applies the same effects to the in-process closed loop. Calls:
+
+- ``set_state(sample)``: a vehicle state (odom) sample; ``set_height_state``,
+  ``set_nav_state``, ``set_loop_state``, ``set_plan``: the layers' latched states;
+- ``request(event, t_s, **ctx)``: an operator request (take-off, land, flip, mission, mode
+  changes, failsafe); ``goal(request, t_s)``: a position request; both answer (ok, message);
+- ``tick(t_s, sticks, yaw_stick, state_fresh)``: the 50 Hz step.
+
+After each call ``drain()`` returns the effects to carry out, in order: position references,
+velocity references, attitude/thrust of last resort, diagnostics and log lines.
+``enables()`` and ``label()`` are the Moore outputs of the current mode.
+
+Units: SI, angles in rad, positions in the world ENU frame. Pure Python/numpy.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from quad_plant.core.rotation import wrap_angle
+
+from .executive import (Action, Event, Executive, LAYERS, layer_enables, Mode, PositionRequest,
+                        PositionSequencer, SequencerThresholds, TransitionResult)
+from .fly_by_wire import (apply_deadband, FlyByWire, FlyByWireConfig, StickInput,
+                          velocity_controller, world_to_yaw_frame)
+
+__all__ = ['ExecutiveConfig', 'ExecutiveController', 'Effect', 'VehicleSample',
+           'LOOP_OPEN_LOOP', 'LOOP_CLOSED_LOOP', 'SUBSTATE_SEP']
+
+#: Separator between the mode and its sub-state on ``mode`` (e.g. POSITION:XY).
+SUBSTATE_SEP = ':'
+#: looping/state values that mean the open-loop flip has taken the motors.
+LOOP_OPEN_LOOP = ('LIFT_OFF', 'SPIN', 'SPINNING', 'COUNTER_SPIN')
+#: looping/state values that mean the closed loop (angle + height) must come back on.
+LOOP_CLOSED_LOOP = ('CONTROL_ACTIVATION', 'ABORTED')
+
+
+@dataclass(frozen=True)
+class ExecutiveConfig:
+    """The executive's settings (the node's parameters, copied once).
+
+    Attributes:
+        weight_n: m g of the vehicle [N] (the last-resort collective is a fraction of it).
+        takeoff_height_m, takeoff_tolerance_m: TAKE_OFF climbs to this height; done when
+            |z - it| < tolerance with the height automaton in HOVER.
+        safe_altitude_m: flips are refused below this height [m].
+        land_rate_m_s: descent rate of the height reference in LANDING / FAILSAFE [m/s].
+        landed_height_m, landed_speed_m_s, landed_hold_s: on the ground when z and |v| stay
+            below these for this long.
+        mission_start_tolerance_m: a mission is refused farther than this from its start.
+        loop_arm_timeout_s, loop_timeout_s: the looping node must start the flip within the
+            first, and the whole LOOPING mode last at most the second (sim) [s].
+        failsafe_thrust_fraction: last-resort collective with a stale state (x m g).
+        yaw_rate_rad_s: yaw-reference rate at full yaw stick [rad/s].
+        deadband: stick deadband (fraction of travel).
+        fbw: FlyByWireConfig of the stick logic.
+        sequencer: SequencerThresholds of the position sequencer.
+    """
+
+    weight_n: float
+    takeoff_height_m: float = 1.0
+    takeoff_tolerance_m: float = 0.1
+    safe_altitude_m: float = 3.0
+    land_rate_m_s: float = 0.5
+    landed_height_m: float = 0.05
+    landed_speed_m_s: float = 0.15
+    landed_hold_s: float = 0.5
+    mission_start_tolerance_m: float = 0.5
+    loop_arm_timeout_s: float = 5.0
+    loop_timeout_s: float = 15.0
+    failsafe_thrust_fraction: float = 0.9
+    yaw_rate_rad_s: float = 0.8
+    deadband: float = 0.05
+    fbw: FlyByWireConfig = field(default_factory=FlyByWireConfig)
+    sequencer: SequencerThresholds = field(default_factory=SequencerThresholds)
+
+
+@dataclass(frozen=True)
+class VehicleSample:
+    """One vehicle state sample (what odom carries), world ENU.
+
+    Attributes:
+        t_s: stamp [s]. position_m: (3,) [m]. velocity_m_s: (3,) world [m/s]. yaw_rad: [rad].
+    """
+
+    t_s: float
+    position_m: np.ndarray
+    velocity_m_s: np.ndarray
+    yaw_rad: float
+
+
+@dataclass(frozen=True)
+class Effect:
+    """Something the harness must do, in order.
+
+    kind: 'position_ref' (value (x, y, z, yaw)), 'velocity_ref' ((vx_b, vy_b, yaw_rate)),
+    'attitude_cmd' ((roll, pitch, yaw)), 'thrust_cmd' (thrust_n), 'diag' ((level, name,
+    message, values dict); level 'OK' | 'WARN' | 'ERROR'), 'log' ((level, text); level 'info' |
+    'warning' | 'error'), 'transition' (TransitionResult).
+    """
+
+    kind: str
+    value: Any
+
+
+class ExecutiveController:
+    """Mode logic of the hybrid executive around the transition table (see the module doc).
+
+    Args:
+        config: ExecutiveConfig.
+        initial_mode: LANDED for a vehicle on the ground; POSITION for an airborne start
+            (the paper's experiments), holding ``initial_ref``.
+        initial_ref: (x, y, z, yaw) held when starting in POSITION.
+    """
+
+    def __init__(self, config: ExecutiveConfig, initial_mode: Mode = Mode.LANDED,
+                 initial_ref: Optional[Sequence[float]] = None) -> None:
+        self.cfg = config
+        self.exe = Executive(initial_mode)
+        self.fbw = FlyByWire(config.fbw)
+        r0 = PositionRequest(*(float(v) for v in initial_ref)) if initial_ref is not None \
+            else PositionRequest(0.0, 0.0, 0.0, 0.0)
+        self.seq = PositionSequencer(r0, config.sequencer)
+        self.pos_hold = True            # POSITION holds a point (no request being sequenced)
+        self.pending_goal = PositionRequest(0.0, 0.0, config.takeoff_height_m, 0.0)
+        self.queued_goal: Optional[PositionRequest] = None   # a goal sent during TAKE_OFF
+        self.ref: Optional[Tuple[float, float, float, float]] = \
+            (r0.x_m, r0.y_m, r0.z_m, r0.yaw_rad) if initial_ref is not None else None
+        self.state: Optional[VehicleSample] = None
+        self.height_state = ''
+        self.nav_state = ''
+        self.loop_state = ''
+        self.plan_start: Optional[Tuple[float, float]] = None
+        self.plan_end: Optional[Tuple[float, float]] = None
+        self.t_mode_s = 0.0
+        self.t_last_tick: Optional[float] = None
+        self.landed_since: Optional[float] = None
+        self.preflip: Optional[Tuple[float, float, float, float]] = None
+        self.failsafe_yaw = 0.0
+        self.fs_was_stale = False
+        self.fresh = False
+        self.joy_was_active = False
+        self.last_resort_diag_s = -1e9
+        self._effects: List[Effect] = []
+
+    # --- bookkeeping ---------------------------------------------------------------------------
+    @property
+    def mode(self) -> Mode:
+        return self.exe.mode
+
+    def drain(self) -> List[Effect]:
+        """The effects produced since the last drain, in order."""
+        out, self._effects = self._effects, []
+        return out
+
+    def _emit(self, kind: str, value: Any) -> None:
+        self._effects.append(Effect(kind, value))
+
+    def _diag(self, level: str, name: str, message: str, **values: Any) -> None:
+        self._emit('diag', (level, name, message, values))
+
+    def _log(self, level: str, text: str) -> None:
+        self._emit('log', (level, text))
+
+    def hovering(self) -> bool:
+        return self.height_state == self.cfg.sequencer.hover_state
+
+    def current_pose(self) -> Tuple[float, float, float, float]:
+        if self.state is None:
+            return (0.0, 0.0, 0.0, 0.0)
+        p = self.state.position_m
+        return (float(p[0]), float(p[1]), float(p[2]), float(self.state.yaw_rad))
+
+    def ref_or_pose(self) -> Tuple[float, float, float, float]:
+        return self.ref if self.ref is not None else self.current_pose()
+
+    def set_ref(self, x: float, y: float, z: float, yaw: float, force: bool = False) -> None:
+        """Apply a position reference; emitted when it changed (or ``force``)."""
+        new = (float(x), float(y), float(z), wrap_angle(float(yaw)))
+        if force or self.ref is None or any(abs(a - b) > 1e-6 for a, b in zip(new, self.ref)):
+            self.ref = new
+            self._emit('position_ref', new)
+
+    def hold(self, x: float, y: float, z: float, yaw: float) -> None:
+        """POSITION holds a point: the sequencer is reset to it (no sequencing)."""
+        self.seq.reset(PositionRequest(x, y, z, wrap_angle(yaw)))
+        self.pos_hold = True
+        self.set_ref(x, y, z, yaw)
+
+    # --- inputs ----------------------------------------------------------------------------
+    def set_state(self, sample: VehicleSample) -> None:
+        self.state = sample
+
+    def set_height_state(self, value: str) -> None:
+        self.height_state = value
+
+    def set_plan(self, start_xy: Optional[Tuple[float, float]],
+                 end_xy: Optional[Tuple[float, float]]) -> None:
+        self.plan_start, self.plan_end = start_xy, end_xy
+
+    def set_nav_state(self, value: str, t_s: float) -> None:
+        self.nav_state = value
+        if self.exe.mode is Mode.TRAJECTORY and value == 'DONE':
+            self.request(Event.MISSION_DONE, t_s)
+
+    def set_loop_state(self, value: str, t_s: float) -> None:
+        self.loop_state = value
+        if self.exe.mode is not Mode.LOOPING:
+            return
+        if value == 'DONE':
+            self.request(Event.LOOP_DONE, t_s)
+        elif value == 'RECOVERED':
+            self.request(Event.LOOP_ABORTED, t_s)
+        elif value.startswith('REFUSED'):
+            self._diag('WARN', 'request', f'looping node refused the flip: {value}')
+            self.request(Event.LOOP_ABORTED, t_s)
+        elif value in LOOP_CLOSED_LOOP and self.preflip is not None:
+            self.set_ref(*self.preflip, force=True)   # before the height layer is on
+
+    # --- requests --------------------------------------------------------------------------
+    def refuse(self, what: str, reason: str) -> Tuple[bool, str]:
+        self._log('warning', f'{what} refused: {reason}')
+        self._diag('WARN', 'request', f'{what} refused: {reason}', mode=self.label())
+        return False, reason
+
+    def request(self, event: Event, t_s: float, **ctx: Any) -> Tuple[bool, str]:
+        """Process one event; on success perform its action. (ok, message)."""
+        res = self.exe.process(event, **ctx)
+        if not res.accepted:
+            return self.refuse(event.value, res.reason)
+        self._on_transition(res, t_s)
+        return True, f'{res.source.value} -> {res.target.value} ({res.row})'
+
+    def takeoff(self, t_s: float, missing_layers: Sequence[str] = ()) -> Tuple[bool, str]:
+        """The take-off request; refused while a layer it needs is not up (named)."""
+        if self.exe.mode is Mode.LANDED:
+            missing = list(missing_layers)
+            if not missing and not self.height_state:
+                missing = ['height_controller (no height/state yet)']
+            if missing:
+                return self.refuse(Event.TAKEOFF.value,
+                                   f'control layers not active: {", ".join(missing)}')
+        return self.request(Event.TAKEOFF, t_s, state_fresh=self.fresh)
+
+    def flip(self, t_s: float) -> Tuple[bool, str]:
+        z = self.current_pose()[2]
+        return self.request(Event.FLIP, t_s, hovering=self.hovering(), altitude_m=z,
+                            safe_altitude_m=self.cfg.safe_altitude_m)
+
+    def execute_mission(self, t_s: float) -> Tuple[bool, str]:
+        plan_ready = self.nav_state == 'PLANNED'
+        if plan_ready and self.exe.mode is Mode.POSITION and self.plan_start is not None \
+                and self.state is not None:
+            d = math.hypot(self.plan_start[0] - self.state.position_m[0],
+                           self.plan_start[1] - self.state.position_m[1])
+            if d > self.cfg.mission_start_tolerance_m:
+                return self.refuse(
+                    Event.MISSION_EXECUTE.value,
+                    f'vehicle {d:.2f} m from the planned start (tolerance '
+                    f'{self.cfg.mission_start_tolerance_m:g} m): send the waypoints again')
+        return self.request(Event.MISSION_EXECUTE, t_s, plan_ready=plan_ready,
+                            hovering=self.hovering())
+
+    def goal(self, goal: PositionRequest, t_s: float) -> Tuple[bool, str]:
+        """A position request (already validated against the envelope by the harness)."""
+        self.pending_goal = goal
+        if self.exe.mode is Mode.TAKE_OFF:
+            # an operator who sends a goal while the vehicle is still climbing to the take-off
+            # height means "go there next": keep it and sequence it once take-off is done
+            self.queued_goal = goal
+            self._diag('OK', 'request', f'goal ({goal.x_m:g}, {goal.y_m:g}, {goal.z_m:g}) '
+                       'queued until take-off completes', mode=self.label())
+            self._log('info', 'goal queued until take-off completes')
+            return True, 'queued until take-off completes'
+        return self.request(Event.GOAL, t_s)   # in POSITION a new goal restarts the sequence
+
+    def toggle_mode(self, t_s: float) -> Tuple[bool, str]:
+        """The joystick's mode button: fly-by-wire <-> position."""
+        return self.request(Event.SET_POSITION if self.exe.mode is Mode.FLY_BY_WIRE
+                            else Event.SET_FLY_BY_WIRE, t_s)
+
+    # --- transitions: the table's actions --------------------------------------------------
+    def _on_transition(self, res: TransitionResult, t_s: float) -> None:
+        if res.source is Mode.TAKE_OFF and res.target is not Mode.POSITION:
+            self.queued_goal = None   # take-off did not complete: forget the queued goal
+        self.t_mode_s = t_s
+        self.landed_since = None
+        x, y, z, yaw = self.current_pose()
+        rx, ry, rz, ryaw = self.ref_or_pose()
+        act = res.action
+        if act is Action.CLIMB_TO_TAKEOFF_HEIGHT:
+            self.set_ref(x, y, self.cfg.takeoff_height_m, yaw)
+        elif act is Action.HOLD_CURRENT_POSITION:
+            if res.source is Mode.TAKE_OFF:
+                self.hold(rx, ry, rz, ryaw)
+            elif res.source is Mode.FLY_BY_WIRE:
+                self.hold(x, y, self.fbw.z_ref_m, ryaw)
+            else:
+                self.hold(x, y, rz, ryaw)
+        elif act is Action.CANCEL_MISSION_HOLD:
+            self.hold(x, y, rz, ryaw)
+        elif act in (Action.SEQUENCE_GOAL, Action.CANCEL_MISSION_SEQUENCE_GOAL):
+            if res.source is not Mode.POSITION:
+                self.seq.reset(PositionRequest(x, y, rz, ryaw))
+            self.seq.set_request(self.pending_goal)
+            self.pos_hold = False
+            self._sequence()
+        elif act in (Action.START_FLY_BY_WIRE, Action.CANCEL_MISSION_START_FLY_BY_WIRE):
+            self.fbw.reset(rz)
+            self.set_ref(x, y, rz, ryaw)
+        elif act is Action.START_MISSION:
+            self.set_ref(rx, ry, rz, ryaw)
+        elif act is Action.HOLD_FINAL_WAYPOINT:
+            ex, ey = self.plan_end if self.plan_end is not None else (x, y)
+            self.hold(ex, ey, rz, ryaw)
+        elif act is Action.START_FLIP:
+            self.preflip = (rx, ry, rz, ryaw)
+        elif act is Action.RETURN_TO_PREFLIP:
+            px, py, pz, pyaw = self.preflip if self.preflip is not None else (x, y, rz, ryaw)
+            self.seq.reset(PositionRequest(px, py, pz, pyaw))
+            self.seq.set_request(PositionRequest(px, py, pz, pyaw))
+            self.pos_hold = False
+            self._sequence()
+        elif act is Action.DESCEND_AT_CURRENT_XY:
+            self.set_ref(x, y, min(rz, z + 0.1), ryaw)
+        elif act is Action.LEVEL_DESCENT:
+            self.failsafe_yaw = ryaw if self.ref is not None else yaw
+            self.set_ref(x, y, min(rz, z + 0.1) if self.fresh else rz, ryaw)
+        elif act is Action.MOTORS_OFF:
+            self.fbw.reset(0.0)
+        msg = f'{res.source.value} -> {res.target.value} on {res.event.value} ({res.row})'
+        self._log('info', f'transition {msg}')
+        self._diag('OK', 'transition', f'transition {msg}', action=act.value, t_s=t_s)
+        self._emit('transition', res)
+
+    # --- the Moore outputs -----------------------------------------------------------------
+    def substate(self) -> str:
+        mode = self.exe.mode
+        if mode is Mode.POSITION:
+            return 'HOLD' if self.pos_hold else self.seq.substate.value
+        if mode is Mode.FLY_BY_WIRE:
+            return self.fbw.phase.value
+        if mode is Mode.LOOPING:
+            return self.loop_state if self.loop_state in LOOP_OPEN_LOOP + LOOP_CLOSED_LOOP \
+                else 'ARMING'
+        if mode is Mode.FAILSAFE:
+            return 'DESCENT' if self.fresh else 'LAST_RESORT'
+        return ''
+
+    def label(self) -> str:
+        """``mode`` as published: MODE or MODE:SUB (e.g. POSITION:XY)."""
+        sub = self.substate()
+        return self.exe.mode.value + (f'{SUBSTATE_SEP}{sub}' if sub else '')
+
+    def enables(self) -> Dict[str, bool]:
+        """``<layer>/enable`` of the current mode (and looping sub-state)."""
+        mode = self.exe.mode
+        if mode is Mode.LOOPING:
+            if self.loop_state in LOOP_OPEN_LOOP:
+                return layer_enables(mode)
+            if self.loop_state in LOOP_CLOSED_LOOP:
+                return layer_enables(mode, 'CONTROL_ACTIVATION')
+            # ARMING: the looping node is subscribing to imu; POSITION keeps flying meanwhile
+            out = layer_enables(Mode.POSITION)
+            out['looping'] = True
+            return out
+        return layer_enables(mode)
+
+    # --- the periodic step -----------------------------------------------------------------
+    def sticks_active(self, sticks: StickInput, yaw_stick: float) -> bool:
+        db = self.cfg.deadband
+        return (abs(apply_deadband(sticks.x, db)) > 0.0 or abs(apply_deadband(sticks.y, db)) > 0.0
+                or abs(apply_deadband(sticks.throttle, db)) > 0.0 or yaw_stick != 0.0)
+
+    def tick(self, t_s: float, sticks: StickInput = StickInput(), yaw_stick: float = 0.0,
+             state_fresh: bool = True, went_stale: bool = False) -> None:
+        """One executive step (50 Hz in the graph).
+
+        Args:
+            t_s: time [s].
+            sticks: the pilot's sticks (neutral without a joystick).
+            yaw_stick: the yaw stick after its deadband, in [-1, 1].
+            state_fresh: a state sample came within the harness's timeout.
+            went_stale: the state has just gone stale (once per episode).
+        """
+        dt = 0.0 if self.t_last_tick is None else max(0.0, t_s - self.t_last_tick)
+        self.t_last_tick = t_s
+        self.fresh = bool(state_fresh) and self.state is not None
+        mode = self.exe.mode
+        if went_stale:
+            self._diag('ERROR', 'odom', 'odom stale', mode=self.label())
+            if mode is not Mode.LANDED and mode is not Mode.FAILSAFE:
+                self.request(Event.STALE_STATE, t_s)
+                mode = self.exe.mode
+        active = self.sticks_active(sticks, yaw_stick)
+        if active and not self.joy_was_active and mode is not Mode.FLY_BY_WIRE:
+            self.request(Event.JOY_ACTIVE, t_s)   # refused (with a reason) where not allowed
+            mode = self.exe.mode
+        self.joy_was_active = active
+        o = self.state
+        if o is not None:
+            if mode is Mode.TAKE_OFF:
+                if self.hovering() and self.ref is not None and \
+                        abs(o.position_m[2] - self.ref[2]) < self.cfg.takeoff_tolerance_m:
+                    self.request(Event.TAKEOFF_DONE, t_s)
+                    if self.queued_goal is not None and self.exe.mode is Mode.POSITION:
+                        self.pending_goal, self.queued_goal = self.queued_goal, None
+                        self.request(Event.GOAL, t_s)
+            elif mode is Mode.POSITION and not self.pos_hold:
+                self._sequence()
+            elif mode is Mode.FLY_BY_WIRE:
+                self._fly_by_wire(t_s, dt, sticks, yaw_stick)
+            elif mode in (Mode.LANDING, Mode.FAILSAFE):
+                self._descend(t_s, dt, mode)
+            elif mode is Mode.LOOPING:
+                self._looping_watch(t_s)
+        if self.exe.mode is Mode.FAILSAFE:
+            self._failsafe_outputs(t_s)
+
+    def _sequence(self) -> None:
+        o = self.state
+        if o is None:
+            return
+        out = self.seq.update(None, o.position_m, o.velocity_m_s, o.yaw_rad, self.height_state)
+        self.set_ref(*out.position_ref_m, out.yaw_ref_rad)
+
+    def _fly_by_wire(self, t_s: float, dt: float, sticks: StickInput, yaw_stick: float) -> None:
+        o = self.state
+        cmd = self.fbw.update(t_s, sticks, o.position_m, o.velocity_m_s, o.yaw_rad)
+        _, _, _, ryaw = self.ref_or_pose()
+        yaw_rate = self.cfg.yaw_rate_rad_s * yaw_stick
+        ryaw = wrap_angle(ryaw + yaw_rate * dt)
+        self._emit('velocity_ref', (float(cmd.v_ref_body_m_s[0]), float(cmd.v_ref_body_m_s[1]),
+                                    yaw_rate))
+        x, y = float(o.position_m[0]), float(o.position_m[1])
+        if self.ref is None or abs(cmd.z_ref_m - self.ref[2]) > 1e-6 or \
+                abs(wrap_angle(ryaw - self.ref[3])) > 1e-6:
+            self.set_ref(x, y, cmd.z_ref_m, ryaw)
+        else:
+            self.ref = (x, y, self.ref[2], self.ref[3])
+        if cmd.hold_request is not None:
+            self.request(Event.SET_POSITION, t_s)
+
+    def _descend(self, t_s: float, dt: float, mode: Mode) -> None:
+        o = self.state
+        if mode is Mode.FAILSAFE and not self.fresh:
+            self.fs_was_stale = True
+            return
+        x, y, rz, ryaw = self.ref_or_pose()
+        if self.fs_was_stale:   # the state is back: descend from where the vehicle is now
+            self.fs_was_stale = False
+            rz = min(rz, float(o.position_m[2]))
+        rz = max(0.0, rz - self.cfg.land_rate_m_s * dt)
+        if mode is Mode.LANDING:
+            self.set_ref(x, y, rz, ryaw)
+        else:
+            self.set_ref(float(o.position_m[0]), float(o.position_m[1]), rz, ryaw)
+        on_ground = (o.position_m[2] < self.cfg.landed_height_m
+                     and float(np.max(np.abs(o.velocity_m_s))) < self.cfg.landed_speed_m_s)
+        if not on_ground:
+            self.landed_since = None
+        elif self.landed_since is None:
+            self.landed_since = t_s
+        elif t_s - self.landed_since >= self.cfg.landed_hold_s:
+            self.request(Event.LANDED, t_s)
+
+    def _looping_watch(self, t_s: float) -> None:
+        age = t_s - self.t_mode_s
+        if self.loop_state not in LOOP_OPEN_LOOP + LOOP_CLOSED_LOOP and \
+                age > self.cfg.loop_arm_timeout_s:
+            self._diag('ERROR', 'request', 'the looping node did not start the flip within '
+                       f'{self.cfg.loop_arm_timeout_s:g} s')
+            self.request(Event.LOOP_ABORTED, t_s)
+        elif age > self.cfg.loop_timeout_s:
+            self._diag('ERROR', 'request',
+                       f'flip not finished within {self.cfg.loop_timeout_s:g} s')
+            self.request(Event.FAILSAFE, t_s)
+
+    def _failsafe_outputs(self, t_s: float) -> None:
+        """FAILSAFE: the executive drives the attitude (position/navigation layers are off)."""
+        o = self.state
+        if self.fresh:
+            v_body = world_to_yaw_frame(o.velocity_m_s[:2], o.yaw_rad)
+            roll, pitch, _ = velocity_controller((0.0, 0.0), v_body, self.cfg.fbw)
+            self._emit('attitude_cmd', (roll, pitch, self.failsafe_yaw))
+            return
+        # stale state: publisher of last resort -- level attitude and a reduced collective
+        thrust = self.cfg.failsafe_thrust_fraction * self.cfg.weight_n
+        self._emit('attitude_cmd', (0.0, 0.0, self.failsafe_yaw))
+        self._emit('thrust_cmd', thrust)
+        if t_s - self.last_resort_diag_s >= 1.0:
+            self.last_resort_diag_s = t_s
+            self._diag('ERROR', 'failsafe',
+                       'odom stale: the executive publishes a level attitude_cmd and a '
+                       f'{self.cfg.failsafe_thrust_fraction:.0%} m g thrust_cmd '
+                       '(publisher of last resort)', thrust_n=thrust)
+
+
+def layers_of(enables: Dict[str, bool]) -> Tuple[str, ...]:
+    """The enabled layers, in LAYERS order (for logs)."""
+    return tuple(name for name in LAYERS if enables.get(name))
