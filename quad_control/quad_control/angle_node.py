@@ -9,6 +9,8 @@ Subscribes
                                                       fly-by-wire or LQT)
     thrust_cmd        geometry_msgs/WrenchStamped     force.z = collective thrust [N]
     angle/enable      std_msgs/Bool (transient local) the executive's switch
+    looping/state     std_msgs/String (transient local) CONTROL_ACTIVATION / ABORTED: the
+                                                      level-first law on the quaternion tilt
 Publishes
     motor_cmd         sensor_msgs/JointState          effort = voltage [V], rotor_1..rotor_4
     /diagnostics      refused references, stale state (safe descent), mixer saturation
@@ -32,11 +34,16 @@ import math
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import QuaternionStamped, WrenchStamped
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import String
 
 from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import euler_from_quat, motor_cmd_msg, quat_from_msg
 from quad_msgs_tools.node_utils import Freshness, Param, run_node
+
+
+#: looping/state values in which the angle layer runs the level-first law (MODEL_SPEC 6.9 step 6)
+LEVEL_FIRST_STATES = ('CONTROL_ACTIVATION', 'ABORTED')
 
 
 class AngleControllerNode(LayerNode):
@@ -77,6 +84,8 @@ class AngleControllerNode(LayerNode):
         self.sub(Imu, topics.IMU, self._on_imu, qos.SENSOR)
         self.sub(QuaternionStamped, topics.ATTITUDE_CMD, self._on_attitude, qos.COMMAND)
         self.sub(WrenchStamped, topics.THRUST_CMD, self._on_thrust, qos.COMMAND)
+        self.level_first = False
+        self.sub(String, topics.state_topic('looping'), self._on_looping, qos.LATCHED)
         self.timer(0.02, self._watchdog)
         self.timer(1.0, self._health)
 
@@ -105,6 +114,11 @@ class AngleControllerNode(LayerNode):
         if self.thrust_fresh.touch(self.now_s()):
             self.diag.report(DiagnosticStatus.OK, 'thrust_cmd fresh again', name='thrust_cmd')
 
+    def _on_looping(self, msg: String) -> None:
+        # the flip's control activation (after a loop or an abort) levels first, on the
+        # quaternion tilt error: the same law the batch twin runs (AngleController.level_first)
+        self.level_first = msg.data in LEVEL_FIRST_STATES
+
     def on_enable_changed(self, enabled: bool) -> None:
         # a re-enabled layer starts level at the current yaw, with the trim, until told more
         self.attitude_ref = None
@@ -129,7 +143,10 @@ class AngleControllerNode(LayerNode):
         if self.attitude_ref is None:
             self.attitude_ref = (0.0, 0.0, yaw)
         thrust = self.hover_thrust_n if self.thrust_n is None else self.thrust_n
-        res = self.ctrl.update(roll, pitch, yaw, w, *self.attitude_ref, thrust)
+        if self.level_first:
+            res = self.ctrl.level_first(q, w, thrust)
+        else:
+            res = self.ctrl.update(roll, pitch, yaw, w, *self.attitude_ref, thrust)
         self.frames += 1
         self.saturated_frames += bool(res.saturated)
         self.pub_motor.publish(motor_cmd_msg(msg.header.stamp, res.voltages_v))

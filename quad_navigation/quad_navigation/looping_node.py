@@ -1,5 +1,9 @@
 """looping: the six-state open-loop flip (quad_navigation.core.looping.LoopingAutomaton).
 
+A thin wrapper around quad_navigation.core.looping.LoopingController (the request on enable, the
+automaton steps, the looping/state strings, the handover command), the same object the batch
+twin drives. Lifecycle: managed (quad_msgs_tools.lifecycle).
+
 Subscribes to ``imu`` (500 Hz) only while enabled: the subscription is created on enable and
 destroyed on disable, because a 500 Hz subscriber costs ~16 % of a core (TOOLCHAIN.md).
 
@@ -40,9 +44,12 @@ from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import motor_cmd_msg, quat_from_msg, stamp_to_ns
 from quad_msgs_tools.lifecycle import ManagedNode
 from quad_msgs_tools.node_utils import Param, run_node
-from quad_navigation.core.looping import (LoopEvent, LoopingAutomaton, LoopingConfig,
-                                          LoopState, tau1_with_lag)
-from quad_navigation.node_common import OdomSample, parse_odom, rotation_matrix
+from quad_navigation.core.looping import LoopingConfig, LoopingController, tau1_with_lag
+from quad_navigation.node_common import OdomSample, parse_odom
+from quad_plant.core.rotation import rotation_matrix
+
+_LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
+           'ERROR': DiagnosticStatus.ERROR}
 
 _PARAMS = [
     Param('vehicle.preset', 'os4', 'Vehicle set tau_1 is computed from', read_only=True,
@@ -92,14 +99,11 @@ class LoopingNode(ManagedNode):
             level_rate_rad_s=c['level_rate_rad_s'], lift_off_timeout_s=c['lift_off_timeout_s'],
             rotation_timeout_s=c['rotation_timeout_s'])
         self.g = v.gravity_m_s2
-        self.automaton = LoopingAutomaton(self.loop_cfg)
-        self.enabled = False
-        self.armed = False            # the request has been made for this enable
+        self.loop = LoopingController(self.loop_cfg, self.hover_v)
+        self.loop.drain()
         self.odom: OdomSample | None = None
         self.height_state = ''
         self.imu_sub = None
-        self.state = ''
-        self.peak_rate = 0.0
         self.pub_motor = self.pub(JointState, topics.MOTOR_CMD, qos.COMMAND)
         self.pub_state = self.pub(String, topics.state_topic('looping'), qos.LATCHED)
         self.sub(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
@@ -109,23 +113,34 @@ class LoopingNode(ManagedNode):
                                f'(tau_m {tau_m * 1e3:.0f} ms), U_max {v.u_max_v:g} V')
 
     def activate(self) -> None:
-        self.state = ''
-        self._set_state('DORMANT')
+        self._publish_state(self.loop.state)
+        if self.loop.enabled and self.imu_sub is None:
+            self._subscribe_imu()
 
     def deactivate(self) -> None:
         self._drop_imu()
-        self.enabled = False
+
+    def _subscribe_imu(self) -> None:
+        self.imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, qos.SENSOR)
 
     def _drop_imu(self) -> None:
         if self.imu_sub is not None:
             self.destroy_subscription(self.imu_sub)
             self.imu_sub = None
 
-    def _set_state(self, state: str) -> None:
-        if state != self.state:
-            self.state = state
-            self.pub_state.publish(String(data=state))
-            self.get_logger().info(f'looping state {state}')
+    def _publish_state(self, state: str) -> None:
+        self.pub_state.publish(String(data=state))
+        self.get_logger().info(f'looping state {state}')
+
+    def _apply(self) -> None:
+        for e in self.loop.drain():
+            if e.kind == 'loop_state':
+                self._publish_state(e.value)
+            elif e.kind == 'diag':
+                level, name, message, values = e.value
+                self.diag.report(_LEVELS[level], message, name=name, **values)
+            elif e.kind == 'log':
+                self.get_logger().warning(e.value[1])
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
@@ -138,21 +153,16 @@ class LoopingNode(ManagedNode):
 
     def _on_enable(self, msg: Bool) -> None:
         on = bool(msg.data)
-        if on == self.enabled:
+        if on == self.loop.enabled:
             return
-        self.enabled = on
-        if on:
-            self.armed = False
-            self.imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, qos.SENSOR)
+        self.loop.set_enabled(on, self.now_s())
+        if on and self.active:
+            self._subscribe_imu()
             self.get_logger().info('looping enabled: imu subscribed')
-            return
-        self._drop_imu()
-        if self.automaton.active:
-            self.diag.report(DiagnosticStatus.WARN, f'disabled during '
-                             f'{self.automaton.state.value}: flip abandoned', name='flip')
-        self.automaton = LoopingAutomaton(self.loop_cfg)
-        self._set_state('DORMANT')
-        self.get_logger().info('looping disabled: imu unsubscribed')
+        elif not on:
+            self._drop_imu()
+            self.get_logger().info('looping disabled: imu unsubscribed')
+        self._apply()
 
     def _vz(self, t_s: float, q, accel_b) -> float:
         """World vertical speed at t_s: odom's, extrapolated with the imu specific force."""
@@ -162,7 +172,7 @@ class LoopingNode(ManagedNode):
         return float(o.velocity_m_s[2]) + a_z * dt
 
     def _on_imu(self, msg: Imu) -> None:
-        if not self.enabled or self.odom is None:
+        if not self.loop.enabled or self.odom is None or not self.active:
             return
         t = stamp_to_ns(msg.header.stamp) * 1e-9
         try:
@@ -170,51 +180,16 @@ class LoopingNode(ManagedNode):
         except ValueError as exc:
             self.diag.report(DiagnosticStatus.ERROR, f'imu refused: {exc}', name='imu')
             return
-        if not self.armed:
-            self.armed = True
-            res = self.automaton.request(t, self.odom.position_m, self.odom.yaw_rad,
-                                         self.height_state == 'HOVER')
-            if not res.accepted:
-                self.diag.report(DiagnosticStatus.WARN, f'flip refused: {res.reason}',
-                                 name='flip')
-                self.get_logger().warning(f'flip refused: {res.reason}')
-                self._set_state(f'REFUSED: {res.reason}')
-                return
-            self.peak_rate = 0.0
-            self.diag.report(DiagnosticStatus.OK, 'flip started', name='flip', t_s=t,
-                             tau1_s=self.loop_cfg.tau1_s)
-        if not self.automaton.active:
-            return
         w = msg.angular_velocity
         a = msg.linear_acceleration
         accel_b = np.array([a.x, a.y, a.z], dtype=float)
         vz = self._vz(t, q, accel_b) if np.all(np.isfinite(accel_b)) else \
             float(self.odom.velocity_m_s[2])
-        self.peak_rate = max(self.peak_rate, abs(float(w.y)))
-        before = self.automaton.state
-        out = self.automaton.update(t, float(self.odom.position_m[2]), vz, float(w.y), q)
-        if out.motor_voltages_v is not None:
-            self.pub_motor.publish(motor_cmd_msg(msg.header.stamp, out.motor_voltages_v))
-        elif before is not LoopState.CONTROL_ACTIVATION and \
-                out.state is LoopState.CONTROL_ACTIVATION:
-            # handover: the plant holds the last command until the angle layer answers --
-            # make it torque-free instead of the counter-spin
-            self.pub_motor.publish(motor_cmd_msg(msg.header.stamp, [self.hover_v] * 4))
-        ev = set(out.events)
-        if LoopEvent.ABORTED in ev:
-            self.diag.report(DiagnosticStatus.ERROR, f'flip aborted in {before.value} '
-                             f'(rotation {math.degrees(out.rotation_rad):.0f} deg)', name='flip')
-        if LoopEvent.LOOP_DONE in ev or LoopEvent.RECOVERED in ev:
-            done = 'DONE' if LoopEvent.LOOP_DONE in ev else 'RECOVERED'
-            self.diag.report(DiagnosticStatus.OK, f'flip {done.lower()}: rotation '
-                             f'{math.degrees(out.rotation_rad):.0f} deg, peak omega_y '
-                             f'{self.peak_rate:.1f} rad/s', name='flip', t_s=t)
-            self._set_state(done)
-            return
-        if out.state is LoopState.CONTROL_ACTIVATION and out.aborted:
-            self._set_state('ABORTED')
-        elif out.state is not before or self.state != out.state.value:
-            self._set_state(out.state.value)
+        u = self.loop.step(t, self.odom.position_m, self.odom.yaw_rad,
+                           self.height_state == 'HOVER', vz, float(w.y), q)
+        if u is not None:
+            self.pub_motor.publish(motor_cmd_msg(msg.header.stamp, u))
+        self._apply()
 
 
 NODE_CLASS = LoopingNode

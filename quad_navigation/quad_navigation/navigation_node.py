@@ -1,5 +1,10 @@
 """navigation: layer 4 -- the LQT mission tracker and the fly-by-wire velocity loop.
 
+A thin wrapper around quad_navigation.core.navigation_controller (NavigationController: mission
+validation, the prepend rule, planning, LQT tracking, the velocity loop, the IDLE / PLANNED /
+TRACKING / DONE / REFUSED state), the same object the batch twin drives.
+Lifecycle: managed (quad_msgs_tools.lifecycle); configure warms the planner and the LQT up.
+
 Computes on every ``odom`` message (100 Hz) while enabled by the executive; publishes nothing on
 ``attitude_cmd`` while disabled. Plans a mission as soon as waypoints arrive (Ho-Cook + LQT
 precomputation, quad_navigation.core.mission.prepare_mission) and shows it on ``planned_path``
@@ -42,10 +47,14 @@ from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose, pose_msg
 from quad_msgs_tools.lifecycle import ManagedNode
 from quad_msgs_tools.node_utils import Param, run_node
-from quad_navigation.core.fly_by_wire import (FlyByWireConfig, velocity_controller,
-                                              world_to_yaw_frame)
-from quad_navigation.core.mission import MissionTracker, MissionVariant, prepare_mission
-from quad_navigation.node_common import attitude_cmd_msg, Freshness, OdomSample, parse_odom
+from quad_navigation.core.executive_controller import VehicleSample
+from quad_navigation.core.fly_by_wire import FlyByWireConfig
+from quad_navigation.core.mission import MissionVariant, prepare_mission
+from quad_navigation.core.navigation_controller import NavigationConfig, NavigationController
+from quad_navigation.node_common import attitude_cmd_msg, Freshness, parse_odom
+
+_LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
+           'ERROR': DiagnosticStatus.ERROR}
 
 _PARAMS = [
     Param('variant', 'lqt', 'lqt: track the Ho-Cook plan; lqt_star: the straight legs',
@@ -75,29 +84,28 @@ _PARAMS = [
 
 
 class NavigationNode(ManagedNode):
-    """Thin wrapper around prepare_mission / MissionTracker / velocity_controller."""
+    """Thin wrapper: messages -> NavigationController calls; its effects -> messages."""
 
     NODE_NAME = 'navigation'
     PARAMS = _PARAMS
 
     def configure(self) -> None:
         c = self.cfg
-        self.fbw_cfg = FlyByWireConfig(k_v_rad_per_m_s=c['k_v_rad_per_m_s'],
-                                       tilt_limit_rad=math.radians(c['tilt_limit_deg']))
+        self.nav = NavigationController(NavigationConfig(
+            variant=MissionVariant.LQT if c['variant'] == 'lqt' else MissionVariant.LQT_STAR,
+            v_nom_m_s=c['v_nom_m_s'], v_max_m_s=c['v_max_m_s'], a_max_m_s2=c['a_max_m_s2'],
+            refine_eps_m=c['refine_eps_m'], line_speed_m_s=c['line_speed_m_s'],
+            max_points=c['max_points'], xy_max_m=c['envelope.xy_max_m'],
+            z_min_m=c['envelope.z_min_m'], z_max_m=c['envelope.z_max_m'],
+            prepend_tolerance_m=c['prepend_tolerance_m'],
+            velocity_ref_timeout_s=c['velocity_ref_timeout_s'],
+            fbw=FlyByWireConfig(k_v_rad_per_m_s=c['k_v_rad_per_m_s'],
+                                tilt_limit_rad=math.radians(c['tilt_limit_deg']))))
         self.enabled = False
         self.mode = ''
-        self.odom: OdomSample | None = None
-        self.plan = None
-        self.tracker: MissionTracker | None = None
-        self.state = ''
-        self.ref_yaw: float | None = None
-        self.ref_z: float | None = None
-        self.hold_yaw: float | None = None
-        self.v_ref = (0.0, 0.0)
+        self.odom = None
         self.v_ref_fresh = Freshness('velocity_ref', c['velocity_ref_timeout_s'])
         self.odom_fresh = Freshness('odom', c['state_timeout_s'])
-        self.ticks = 0
-        self.saturated_ticks = 0
         self.pub_att = self.pub(QuaternionStamped, topics.ATTITUDE_CMD, qos.COMMAND)
         self.pub_path = self.pub(Path, topics.PLANNED_PATH, qos.LATCHED)
         self.pub_state = self.pub(String, topics.state_topic('navigation'), qos.LATCHED)
@@ -111,21 +119,25 @@ class NavigationNode(ManagedNode):
         self.timer(1.0, self._health)
         self.progress('planner and LQT warm-up')
         prepare_mission(np.array([[0.0, 0.0], [1.0, 0.0]]), variant=MissionVariant.LQT)
+        self.nav.drain()
         self.get_logger().info(f'navigation configured (variant {c["variant"]})')
 
     def activate(self) -> None:
-        self.state = ''
-        self._set_state('IDLE')
+        self._publish_state(self.nav.state)
 
-    def _set_state(self, state: str) -> None:
-        if state != self.state:
-            self.state = state
-            self.pub_state.publish(String(data=state))
-            self.get_logger().info(f'navigation state {state}')
+    def _publish_state(self, state: str) -> None:
+        self.pub_state.publish(String(data=state))
+        self.get_logger().info(f'navigation state {state}')
 
-    def _refuse(self, what: str, reason: str) -> None:
-        self.get_logger().warning(f'{what} refused: {reason}')
-        self.diag.report(DiagnosticStatus.ERROR, f'{what} refused: {reason}', name=what)
+    def _apply(self) -> None:
+        for e in self.nav.drain():
+            if e.kind == 'nav_state':
+                self._publish_state(e.value)
+            elif e.kind == 'diag':
+                level, name, message, values = e.value
+                self.diag.report(_LEVELS[level], message, name=name, **values)
+            elif e.kind == 'log':
+                self.get_logger().warning(e.value[1])
 
     # --- inputs ----------------------------------------------------------------------------
     def _on_enable(self, msg: Bool) -> None:
@@ -133,154 +145,81 @@ class NavigationNode(ManagedNode):
             self.enabled = bool(msg.data)
             self.get_logger().info(f'navigation {"enabled" if self.enabled else "disabled"}')
             if not self.enabled:
-                self._stop_tracking('disabled')
+                self.nav.stop_tracking('disabled')
+                self._apply()
 
     def _on_mode(self, msg: String) -> None:
         self.mode = msg.data
         if not self.mode.startswith('TRAJECTORY'):
-            self._stop_tracking(f'mode {self.mode}')
-
-    def _stop_tracking(self, why: str) -> None:
-        if self.tracker is not None:
-            self.tracker = None
-            if self.state == 'TRACKING':
-                self.diag.report(DiagnosticStatus.WARN, f'mission cancelled ({why})',
-                                 name='mission')
-                self.plan = None
-                self._set_state('IDLE')
+            self.nav.stop_tracking(f'mode {self.mode}')
+            self._apply()
 
     def _on_vel(self, msg: TwistStamped) -> None:
         vx, vy = float(msg.twist.linear.x), float(msg.twist.linear.y)
-        if not (math.isfinite(vx) and math.isfinite(vy)):
-            self._refuse('velocity_ref', 'not finite')
-            return
-        self.v_ref = (vx, vy)
-        if self.v_ref_fresh.touch(self.now_s()):
-            self.diag.report(DiagnosticStatus.OK, 'velocity_ref fresh again',
-                             name='velocity_ref')
+        if self.nav.set_velocity_ref(vx, vy, self.now_s()):
+            if self.v_ref_fresh.touch(self.now_s()):
+                self.diag.report(DiagnosticStatus.OK, 'velocity_ref fresh again',
+                                 name='velocity_ref')
+        self._apply()
 
     def _on_ref(self, msg: PoseStamped) -> None:
         try:
             _, _, z, yaw = parse_pose(msg)
         except ValueError:
             return
-        self.ref_yaw, self.ref_z = yaw, z
+        self.nav.set_reference(z, yaw)
 
     def _on_waypoints(self, msg: Path) -> None:
         t0 = time.monotonic()
-        try:
-            xy = self._validate(msg)
-            if self.odom is not None:
-                here = self.odom.position_m[:2]
-                if float(np.hypot(*(xy[0] - here))) > self.cfg['prepend_tolerance_m']:
-                    xy = np.vstack([here, xy])
-            if xy.shape[0] < 2:
-                raise ValueError('the mission needs a waypoint away from the current position')
-            variant = MissionVariant.LQT if self.cfg['variant'] == 'lqt' \
-                else MissionVariant.LQT_STAR
-            eps = self.cfg['refine_eps_m']
-            plan = prepare_mission(xy, variant=variant, v_nom=self.cfg['v_nom_m_s'],
-                                   v_max=self.cfg['v_max_m_s'], a_max=self.cfg['a_max_m_s2'],
-                                   refine_eps_m=eps if eps > 0.0 else None,
-                                   line_speed_m_s=self.cfg['line_speed_m_s'])
-        except ValueError as exc:   # PlannerError is a ValueError
-            self._refuse('waypoints', str(exc))
-            if self.state != 'TRACKING':
-                self._set_state('REFUSED')
+        if msg.header.frame_id not in ('', topics.WORLD_FRAME):
+            self.nav.refuse('waypoints', f"frame_id '{msg.header.frame_id}' is not "
+                            f"'{topics.WORLD_FRAME}'")
+            if self.nav.state != 'TRACKING':
+                self.nav.set_state('REFUSED')
+            self._apply()
             return
-        self.plan = plan
+        points = [(ps.pose.position.x, ps.pose.position.y, ps.pose.position.z)
+                  for ps in msg.poses]
+        here = self.odom.position_m if self.odom is not None else None
+        plan = self.nav.plan_mission(points, here)
+        if plan is None:
+            self._apply()
+            return
         ms = (time.monotonic() - t0) * 1e3
-        z = self.ref_z if self.ref_z is not None else (
-            float(self.odom.position_m[2]) if self.odom is not None else 0.0)
+        z = self.nav.planned_path_z(float(here[2]) if here is not None else None)
         path = Path()
         path.header.stamp = self.get_clock().now().to_msg()
         path.header.frame_id = topics.WORLD_FRAME
         for px, py in plan.planned_path():
             path.poses.append(pose_msg(path.header.stamp, topics.WORLD_FRAME, px, py, z, 0.0))
         self.pub_path.publish(path)
-        self._set_state('PLANNED')
+        self._apply()
         hold_s = plan.duration_s - plan.reference_duration_s
-        msg_txt = (f'mission planned ({plan.variant.value}): {xy.shape[0]} waypoints, '
-                   f'{plan.reference_duration_s:.1f} s + {hold_s:.0f} s hold, prepared in '
-                   f'{ms:.0f} ms')
+        msg_txt = (f'mission planned ({plan.variant.value}): {plan.waypoints.shape[0]} '
+                   f'waypoints, {plan.reference_duration_s:.1f} s + {hold_s:.0f} s hold, '
+                   f'prepared in {ms:.0f} ms')
         self.get_logger().info(msg_txt)
         self.diag.report(DiagnosticStatus.OK, msg_txt, name='mission',
                          duration_s=plan.reference_duration_s, prepare_ms=ms)
-
-    def _validate(self, msg: Path) -> np.ndarray:
-        if self.state == 'TRACKING':
-            raise ValueError('a mission is being flown (cancel it first)')
-        if msg.header.frame_id not in ('', topics.WORLD_FRAME):
-            raise ValueError(f"frame_id '{msg.header.frame_id}' is not '{topics.WORLD_FRAME}'")
-        n = len(msg.poses)
-        if n == 0:
-            raise ValueError('no waypoints')
-        if n > self.cfg['max_points']:
-            raise ValueError(f'{n} waypoints, more than max_points={self.cfg["max_points"]}')
-        c = self.cfg
-        pts = []
-        for i, ps in enumerate(msg.poses):
-            p = ps.pose.position
-            x, y, z = float(p.x), float(p.y), float(p.z)
-            if not all(math.isfinite(v) for v in (x, y, z)):
-                raise ValueError(f'waypoint {i} has a NaN or Inf coordinate')
-            lim = c['envelope.xy_max_m']
-            if abs(x) > lim or abs(y) > lim:
-                raise ValueError(f'waypoint {i} ({x:g}, {y:g}) outside |x|,|y| <= {lim:g} m')
-            if not c['envelope.z_min_m'] <= z <= c['envelope.z_max_m']:
-                raise ValueError(f'waypoint {i} z={z:g} outside [{c["envelope.z_min_m"]:g}, '
-                                 f'{c["envelope.z_max_m"]:g}] m')
-            pts.append((x, y))
-        return np.array(pts, dtype=float)
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
             o = parse_odom(msg)
         except ValueError as exc:
-            self._refuse('odom', str(exc))
+            self.nav.refuse('odom', str(exc))
+            self._apply()
             return
         self.odom = o
         if self.odom_fresh.touch(self.now_s()):
             self.diag.report(DiagnosticStatus.OK, 'odom fresh again', name='odom')
         if not self.enabled:
             return
-        if self.mode.startswith('TRAJECTORY'):
-            self._track(msg, o)
-        elif self.mode.startswith('FLY_BY_WIRE'):
-            self._velocity_loop(msg, o)
-
-    def _yaw(self, o: OdomSample) -> float:
-        return self.ref_yaw if self.ref_yaw is not None else o.yaw_rad
-
-    def _track(self, msg: Odometry, o: OdomSample) -> None:
-        if self.tracker is None:
-            if self.plan is None or self.state != 'PLANNED':
-                return
-            self.tracker = MissionTracker(self.plan, o.t_s)
-            self.hold_yaw = self._yaw(o)
-            self._set_state('TRACKING')
-            self.diag.report(DiagnosticStatus.OK, 'mission started', name='mission',
-                             t_s=o.t_s)
-        cmd = self.tracker.update(o.t_s, o.position_m[:2], o.velocity_m_s[:2], self.hold_yaw)
-        self.ticks += 1
-        self.saturated_ticks += int(cmd.saturated)
-        self.pub_att.publish(attitude_cmd_msg(msg.header.stamp, cmd.roll_ref_rad,
-                                              cmd.pitch_ref_rad, self.hold_yaw))
-        if cmd.done and self.state == 'TRACKING':
-            self._set_state('DONE')
-            ref = cmd.reference_xy
-            err = float(np.hypot(ref[0] - o.position_m[0], ref[1] - o.position_m[1]))
-            self.diag.report(DiagnosticStatus.OK, f'mission done, final error {err:.3f} m',
-                             name='mission', saturated_steps=self.tracker.saturated_steps,
-                             steps=self.tracker.steps)
-
-    def _velocity_loop(self, msg: Odometry, o: OdomSample) -> None:
-        v_ref = self.v_ref if self.v_ref_fresh.fresh(self.now_s()) else (0.0, 0.0)
-        v_body = world_to_yaw_frame(o.velocity_m_s[:2], o.yaw_rad)
-        roll, pitch, sat = velocity_controller(v_ref, v_body, self.fbw_cfg)
-        self.ticks += 1
-        self.saturated_ticks += int(sat)
-        self.pub_att.publish(attitude_cmd_msg(msg.header.stamp, roll, pitch, self._yaw(o)))
+        cmd = self.nav.update(self.mode, VehicleSample(o.t_s, o.position_m, o.velocity_m_s,
+                                                       o.yaw_rad))
+        if cmd is not None:
+            self.pub_att.publish(attitude_cmd_msg(msg.header.stamp, cmd.roll_rad,
+                                                  cmd.pitch_rad, cmd.yaw_rad))
+        self._apply()
 
     def _watchdog(self) -> None:
         now = self.now_s()
@@ -292,12 +231,13 @@ class NavigationNode(ManagedNode):
                              name='velocity_ref')
 
     def _health(self) -> None:
-        if self.ticks:
+        nav = self.nav
+        if nav.ticks:
             self.diag.set_status('navigation', DiagnosticStatus.OK, 'navigation layer',
-                                 ticks=self.ticks, mode=self.mode, state=self.state,
-                                 saturated_fraction=self.saturated_ticks / self.ticks)
+                                 ticks=nav.ticks, mode=self.mode, state=nav.state,
+                                 saturated_fraction=nav.saturated_ticks / nav.ticks)
             self.diag.publish_periodic()
-            self.ticks = self.saturated_ticks = 0
+            nav.ticks = nav.saturated_ticks = 0
 
 
 NODE_CLASS = NavigationNode

@@ -21,6 +21,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from quad_control.core.mixer import Mixer, MixResult
+from quad_plant.core.rotation import tilt_error_body, wrap_angle  # noqa: F401 (re-exported)
 
 ANGLE_LIMIT_RAD = math.radians(8.0)  # paper Table 2
 
@@ -38,14 +39,6 @@ class AngleGains:
     angle_limit_rad: float = ANGLE_LIMIT_RAD
     yaw_rate_limit_rad_s: float = 1.0   # MODEL_SPEC 6.2 [PROP]
     yaw_voltage_limit_v: float = 2.0    # MODEL_SPEC 6.2 [PROP]
-
-
-def wrap_angle(a_rad: float) -> float:
-    """Wrap an angle to (-pi, pi] [rad]."""
-    w = math.fmod(a_rad + math.pi, 2.0 * math.pi)
-    if w <= 0.0:
-        w += 2.0 * math.pi
-    return w - math.pi
 
 
 def _sat(v: float, lim: float) -> float:
@@ -108,6 +101,33 @@ class AngleController:
         """
         u_phi, u_theta, u_psi = self.torque_commands(roll_rad, pitch_rad, yaw_rad, omega_b_rad_s,
                                                      roll_ref_rad, pitch_ref_rad, yaw_ref_rad)
+        res = self.mixer.mix(thrust_n, u_phi, u_theta, u_psi)
+        self.last_result = res
+        return res
+
+    def level_first(self, q_wxyz: Sequence[float], omega_b_rad_s: Sequence[float],
+                    thrust_n: float) -> MixResult:
+        """The flip's control activation (MODEL_SPEC 6.9 step 6): level first, on the
+        quaternion tilt error (valid through 90 deg of pitch, unlike Euler-angle errors).
+
+        The same P-P cascade and gains as :meth:`update`, with e = tilt_error_body(q) (the body
+        rotation vector taking body z onto world z; (-phi, -theta, 0) for small angles, so it
+        is the Euler law with zero references) and the yaw rate only damped::
+
+            u_phi = K_w (K_a e_x - p),  u_theta = K_w (K_a e_y - q),  u_psi = sat(-K_wpsi r)
+
+        Args:
+            q_wxyz: (4,) attitude quaternion [w, x, y, z] body -> world.
+            omega_b_rad_s: (3,) body rates p, q, r [rad/s].
+            thrust_n: collective thrust command [N].
+        """
+        g = self.gains
+        e = tilt_error_body(q_wxyz)
+        u_phi = g.k_rate_roll_v_per_rad_s * (g.k_angle_roll_per_s * e[0] - omega_b_rad_s[0])
+        u_theta = g.k_rate_pitch_v_per_rad_s * (g.k_angle_pitch_per_s * e[1]
+                                                - omega_b_rad_s[1])
+        u_psi = _sat(-g.k_rate_yaw_v_per_rad_s * omega_b_rad_s[2], g.yaw_voltage_limit_v)
+        self.ref_clamped = False
         res = self.mixer.mix(thrust_n, u_phi, u_theta, u_psi)
         self.last_result = res
         return res

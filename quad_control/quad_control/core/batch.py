@@ -41,6 +41,7 @@ from quad_control.core.mixer import Mixer, MixResult
 from quad_control.core.position import PositionPDT1
 from quad_plant.core.params import Effects, VehicleParams
 from quad_plant.core.plant import Plant
+from quad_plant.core.rotation import euler_zyx_wxyz
 
 Hook = Callable[['BatchRunner', float], None]
 
@@ -92,15 +93,8 @@ class BatchLog:
         return self.state[:, 3:6]
 
 
-def euler_from_quat(qw: float, qx: float, qy: float, qz: float) -> tuple:
-    """ZYX Euler angles (roll, pitch, yaw) [rad] of a unit quaternion [w, x, y, z], body->world."""
-    r32 = 2.0 * (qy * qz + qw * qx)
-    r33 = 1.0 - 2.0 * (qx * qx + qy * qy)
-    r31 = 2.0 * (qx * qz - qw * qy)
-    r21 = 2.0 * (qx * qy + qw * qz)
-    r11 = 1.0 - 2.0 * (qy * qy + qz * qz)
-    r31 = 1.0 if r31 > 1.0 else (-1.0 if r31 < -1.0 else r31)
-    return math.atan2(r32, r33), -math.asin(r31), math.atan2(r21, r11)
+#: ZYX Euler angles of four quaternion scalars (quad_plant.core.rotation; the one definition).
+euler_from_quat = euler_zyx_wxyz
 
 
 class BatchRunner:
@@ -165,6 +159,8 @@ class BatchRunner:
         self.enabled: Dict[str, bool] = {'angle': True, 'height': True, 'position': True}
         self.thrust_ext_n = self.hover_thrust_n
         self.motor_override: Optional[np.ndarray] = None
+        #: the angle layer runs the flip's level-first law (AngleController.level_first)
+        self.level_first = False
         self.hooks: List[Hook] = []
         self.attitude_ref = [0.0, 0.0, float(initial_yaw_rad)]
         self.thrust_cmd_n = self.hover_thrust_n
@@ -276,7 +272,12 @@ class BatchRunner:
                     self._outer(t, s, eul)
                     s = self.state  # a hook may have replaced the state
                 if k % ad == 0:
-                    if self.enabled['angle']:
+                    if self.enabled['angle'] and self.level_first:
+                        mix = self.angle.level_first(s[6:10], (s[10], s[11], s[12]),
+                                                     self.thrust_cmd_n)
+                        self.last_mix = mix
+                        self.voltages_v = mix.voltages_v
+                    elif self.enabled['angle']:
                         a = self.attitude_ref
                         mix = self.angle.update(eul[0], eul[1], eul[2], (s[10], s[11], s[12]),
                                                 a[0], a[1], a[2], self.thrust_cmd_n)

@@ -1,48 +1,48 @@
-"""In-process composition of the layer-4 cores around the batch runner (no ROS, no DDS).
+"""The node graph's twin in one process: layer 4 and the executive around the batch runner.
 
-:class:`MissionRunner` wires the executive (transition table + position sequencer), the
-fly-by-wire layer, the mission tracker (LQT / LQT* / POS waypoint stepping) and the looping
-automaton around :class:`quad_control.core.batch.BatchRunner`, and drives them from a
-timetable. It is what the experiments (``experiments/e*.py``) and the closed-loop tests use.
-The node wrappers do the same switching over topics; here every call is direct and
-deterministic.
+:class:`MissionRunner` drives the same cores the nodes wrap -- ExecutiveController (the
+executive node), NavigationController (the navigation node), LoopingController (the looping
+node) -- around :class:`quad_control.core.batch.BatchRunner` (layers 1-3 and the plant, with the
+angle layer's level-first law in the flip's control activation, as the angle node), from a
+timetable. It is what the experiments (``experiments/``) and the closed-loop tests use, and a
+test flies the same timetable here and through the node graph and compares them. Every call is
+direct and deterministic; the effects the cores return are applied as the nodes publish them.
 
 Schedule (per 10 ms navigation tick, at the start of the tick, i.e. before the runner's outer
 layers at the same time -- the same order as a BatchRunner hook):
 
-1. timetable entries due at t (goal / mission / POS waypoints / flip) -> executive events;
-2. joystick profile -> JOY_ACTIVE / fly-by-wire;
-3. the current mode's layer-4 output (sequencer references, LQT or FBW attitude references),
-   ``<layer>/enable`` as ``layer_enables(mode)``;
+1. timetable entries due at t (goal / mission / POS waypoints / flip / take-off / land ...)
+   -> the executive's requests (a mission is validated and planned by the navigation core
+   first, as the navigation node does on ``waypoints``);
+2. every 2nd tick (the executive node's 50 Hz): the executive's tick with the joystick profile;
+   its effects: position references -> the height and position layers, velocity references ->
+   the navigation core, ``<layer>/enable`` -> the layers;
+3. the navigation core's attitude reference (TRAJECTORY: LQT, FLY_BY_WIRE: velocity loop) while
+   enabled; its state (PLANNED, TRACKING, DONE) back to the executive;
 4. a log row (aligned with the runner's 100 Hz log rows).
 
-While a flip is running the looping automaton is stepped every 2 ms (the angle-layer rate) and
-the runner is advanced in 2 ms chunks, so the SPIN / COUNTER_SPIN durations tau_1 are resolved
-to 2 ms (the runner's hooks only run at 100 Hz, which would quantise tau_1 to 10 ms).
+While the looping layer is enabled the looping core is stepped every 2 ms (the angle-layer
+rate) and the runner is advanced in 2 ms chunks, so the SPIN / COUNTER_SPIN durations tau_1 are
+resolved to 2 ms; its open-loop voltages override the angle layer.
 
-What the runner does not provide and is added here (thin wrappers, quad_control untouched):
-
-- :class:`LevelFirstAngle` replaces ``runner.angle`` during CONTROL_ACTIVATION: the same P-P
-  cascade and gains, but on the quaternion tilt error (``looping.tilt_error_body``, valid
-  through 90 deg pitch) instead of Euler-angle errors, yaw rate damped only (MODEL_SPEC 6.9
-  step 6). The mixer (attitude priority, MODEL_SPEC 6.1) is the runner's.
-- ``thrust_max_climbing`` : the per-rotor thrust at U_max in a steady climb, for tau_1.
+``thrust_max_climbing`` gives the per-rotor thrust at U_max in a steady climb, for tau_1.
 
 Units: SI, angles in rad (the LQT output u in deg, as in ``mission``).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .executive import Event, Executive, Mode, PositionRequest, PositionSequencer, layer_enables
-from .fly_by_wire import FlyByWire, FlyByWireConfig, StickInput
-from .looping import (LoopEvent, LoopingAutomaton, LoopingConfig, LoopState, tau1_analytic,
-                      tau1_with_lag, tilt_error_body)
-from .mission import MissionTracker, MissionVariant, PositionWaypointStepper, prepare_mission
+from .executive import Event, Mode, PositionRequest
+from .executive_controller import ExecutiveConfig, ExecutiveController, VehicleSample
+from .fly_by_wire import FlyByWireConfig, StickInput
+from .looping import LoopingConfig, LoopingController, tau1_analytic, tau1_with_lag
+from .mission import MissionVariant, PositionWaypointStepper
+from .navigation_controller import NavigationConfig, NavigationController
 
 __all__ = [
     'TimetableEntry',
@@ -52,7 +52,6 @@ __all__ = [
     'pos_waypoints',
     'MissionLog',
     'MissionRunner',
-    'LevelFirstAngle',
     'thrust_max_climbing',
     'flip_tau1',
     'NAV_DT_S',
@@ -61,8 +60,6 @@ __all__ = [
 
 NAV_DT_S = 0.01     # layer-4 rate (100 Hz, DESIGN timing)
 LOOP_DT_S = 0.002   # looping automaton rate while a flip runs (angle-layer rate)
-_OPEN_LOOP_STATES = (LoopState.LIFT_OFF, LoopState.SPIN, LoopState.SPINNING,
-                     LoopState.COUNTER_SPIN)
 
 
 # ------------------------------------------------------------------------------ timetable
@@ -151,48 +148,6 @@ def flip_tau1(params, omega_flip_rad_s: float = 4.0 * math.pi, climb_m_s: float 
             'motor_time_constant_s': float(motor_time_constant_s)}
 
 
-def _sat(v: float, lim: float) -> float:
-    return lim if v > lim else (-lim if v < -lim else v)
-
-
-class LevelFirstAngle:
-    """Stand-in for ``runner.angle``: the runner's cascade, or (while ``active``) the
-    level-first law on the quaternion tilt error (MODEL_SPEC 6.9 step 6).
-
-    Level-first law, with e = tilt_error_body(q) (body rotation vector taking body z onto world
-    z; e = (-phi, -theta, 0) for small angles, so it is the Euler law with zero references)::
-
-        u_phi   = K_w (K_a e_x - p),   u_theta = K_w (K_a e_y - q),   u_psi = sat(K_wpsi (0 - r))
-
-    The quaternion is read from ``runner.state``; :class:`MissionRunner` advances the runner in
-    2 ms chunks while a flip runs, so that state is the one of the current angle tick.
-    """
-
-    def __init__(self, runner) -> None:
-        self.runner = runner
-        self.inner = runner.angle
-        self.gains = self.inner.gains
-        self.mixer = self.inner.mixer
-        self.active = False
-        self.last_result = None
-
-    def update(self, roll_rad, pitch_rad, yaw_rad, omega_b_rad_s, roll_ref_rad, pitch_ref_rad,
-               yaw_ref_rad, thrust_n):
-        if not self.active:
-            res = self.inner.update(roll_rad, pitch_rad, yaw_rad, omega_b_rad_s, roll_ref_rad,
-                                    pitch_ref_rad, yaw_ref_rad, thrust_n)
-        else:
-            g = self.gains
-            e = tilt_error_body(self.runner.state[6:10])
-            u_phi = g.k_rate_roll_v_per_rad_s * (g.k_angle_roll_per_s * e[0] - omega_b_rad_s[0])
-            u_theta = g.k_rate_pitch_v_per_rad_s * (g.k_angle_pitch_per_s * e[1]
-                                                    - omega_b_rad_s[1])
-            u_psi = _sat(-g.k_rate_yaw_v_per_rad_s * omega_b_rad_s[2], g.yaw_voltage_limit_v)
-            res = self.mixer.mix(thrust_n, u_phi, u_theta, u_psi)
-        self.last_result = res
-        return res
-
-
 # ------------------------------------------------------------------------------ log
 @dataclass
 class MissionLog:
@@ -233,7 +188,12 @@ class MissionLog:
 
 # ------------------------------------------------------------------------------ runner
 class MissionRunner:
-    """Executive + navigation + looping around a BatchRunner, driven by a timetable.
+    """The node graph's layer 4 and executive around a BatchRunner, driven by a timetable.
+
+    The same cores the nodes wrap, on a fixed schedule: ExecutiveController (the executive
+    node), NavigationController (the navigation node), LoopingController (the looping node);
+    the layers 1-3 are the BatchRunner's, with the angle layer's level-first law in the flip's
+    control activation as in the angle node.
 
     Args:
         params: vehicle parameters (quad_plant VehicleParams).
@@ -241,12 +201,18 @@ class MissionRunner:
         joystick: optional profile t_s -> StickInput (or None = no joystick message).
         design: controller design (default cached_design(params)).
         rotor_scale: plant thrust scale per rotor (imbalance, E3).
-        initial_position_m, initial_yaw_rad: hovering start pose.
+        initial_position_m, initial_yaw_rad: start pose (hovering, unless initial_mode LANDED).
         looping_config: LoopingConfig; default: tau_1 = flip_tau1(params)['tau1_s'] (motor-lag
             corrected, Omega_flip = 4 pi) and the automaton's other defaults.
         fbw_config: FlyByWireConfig.
-        level_first: use the quaternion level-first law in CONTROL_ACTIVATION (False: the
-            Euler angle layer with zero references -- the negative case of MODEL_SPEC 9.5).
+        level_first: the angle layer levels on the quaternion tilt error in CONTROL_ACTIVATION
+            (False: the Euler angle layer with zero references -- the negative case of
+            MODEL_SPEC 9.5).
+        executive_config: ExecutiveConfig (default: the executive node's defaults).
+        navigation_config: NavigationConfig (default: the navigation node's defaults).
+        initial_mode: Mode.POSITION (the paper's airborne start, holding the initial pose) or
+            Mode.LANDED (a take-off entry flies it up, as in the node graph).
+        executive_rate_hz: the executive's tick rate (the node's 50 Hz).
         runner_kwargs: passed to BatchRunner.
     """
 
@@ -256,38 +222,52 @@ class MissionRunner:
                  initial_position_m: Sequence[float] = (0.0, 0.0, 1.0),
                  initial_yaw_rad: float = 0.0, looping_config: Optional[LoopingConfig] = None,
                  fbw_config: Optional[FlyByWireConfig] = None, level_first: bool = True,
+                 executive_config: Optional[ExecutiveConfig] = None,
+                 navigation_config: Optional[NavigationConfig] = None,
+                 initial_mode: Mode = Mode.POSITION, executive_rate_hz: float = 50.0,
                  **runner_kwargs: Any) -> None:
         from quad_control.core.batch import BatchRunner  # noqa: PLC0415
-        from quad_control.core.height import HeightState  # noqa: PLC0415
+        from quad_plant.core.trim import hover_trim  # noqa: PLC0415
 
-        self._hover_state = HeightState.HOVER
         self.params = params
+        if initial_mode is Mode.LANDED:
+            runner_kwargs.setdefault('rotors_at_hover', False)
         self.runner = BatchRunner(params, design=design, rotor_scale=tuple(rotor_scale),
                                   initial_position_m=tuple(initial_position_m),
                                   initial_yaw_rad=initial_yaw_rad, **runner_kwargs)
-        self.angle = LevelFirstAngle(self.runner)
-        self.runner.angle = self.angle
+        self.angle = self.runner.angle
         self.level_first = bool(level_first)
         if looping_config is None:
             tau = flip_tau1(params, motor_time_constant_s=self.runner.design.models
                             .motor_time_constant_s)
             looping_config = LoopingConfig(u_max_v=params.u_max_v, tau1_s=tau['tau1_s'])
-        self.looping = LoopingAutomaton(looping_config)
-        self.fbw = FlyByWire(fbw_config)
-        self.executive = Executive(initial_mode=Mode.POSITION)
-        p0 = PositionRequest(*[float(v) for v in initial_position_m], float(initial_yaw_rad))
-        self.sequencer = PositionSequencer(p0)
+        self.loop = LoopingController(looping_config, hover_trim(params).voltage_v)
+        self.loop.drain()
+        fbw = fbw_config if fbw_config is not None else FlyByWireConfig()
+        ecfg = executive_config if executive_config is not None else ExecutiveConfig(
+            weight_n=params.mass_kg * params.gravity_m_s2, fbw=fbw,
+            safe_altitude_m=looping_config.safe_altitude_m)
+        p0 = [float(v) for v in initial_position_m] + [float(initial_yaw_rad)]
+        self.executive = ExecutiveController(
+            ecfg, initial_mode=initial_mode,
+            initial_ref=p0 if initial_mode is not Mode.LANDED else None)
+        ncfg = navigation_config if navigation_config is not None else NavigationConfig(fbw=fbw)
+        self.navigation = NavigationController(ncfg)
+        self.navigation.drain()
+        self.fbw = self.executive.fbw
+        self.sequencer = self.executive.seq
         self.timetable = sorted(timetable, key=lambda e: e.t_s)
         self._pending: List[TimetableEntry] = []
         self._next_entry = 0
         self.joystick = joystick
-        self.tracker: Optional[MissionTracker] = None
         self.missions: List[Tuple[float, Any]] = []   # (t_start, MissionPlan)
+        self._mission_started = False
         self.stepper: Optional[PositionWaypointStepper] = None
         self._stepper_target: Optional[np.ndarray] = None
-        self._hold_yaw = float(initial_yaw_rad)
-        self._hold_z = float(initial_position_m[2])
-        self._loop_out = None
+        self._exec_div = max(1, int(round(1.0 / (executive_rate_hz * NAV_DT_S))))
+        self._ticks = 0
+        self._enables = {name: None for name in ('angle', 'height', 'position', 'navigation',
+                                                 'looping')}
         self._nav_u = (math.nan, math.nan)
         self._nav_sat = False
         self._nav_ref = (math.nan, math.nan)
@@ -295,211 +275,227 @@ class MissionRunner:
         self._thr = False
         self._rows: List[tuple] = []
         self.events: List[Tuple[float, str, str, bool, str]] = []
-        self._apply_enables()
+        self.mode_labels: List[Tuple[float, str]] = []
+        if initial_mode is not Mode.LANDED:
+            self.runner.set_position_ref(*p0)
+        self._sample(0.0)
+        self._apply_executive(0.0)
 
-    # -------------------------------------------------------------- measurements
+    # -------------------------------------------------------------- state
     def _meas(self):
         s = self.runner.state
         return s[0:3].copy(), s[3:6].copy(), self.runner.euler()
 
+    def _sample(self, t: float) -> VehicleSample:
+        """What odom carries (the true state: the batch twin has no estimator)."""
+        pos, vel, eul = self._meas()
+        smp = VehicleSample(t, pos, vel, float(eul[2]))
+        self.executive.set_state(smp)
+        r = self.runner
+        self.executive.set_height_state(r.height.state.value if r.enabled['height'] else
+                                        (r.height.state.value if self._enables['height'] is
+                                         None else ''))
+        return smp
+
     @property
     def hovering(self) -> bool:
         """The height automaton reports HOVER (and the height layer is on)."""
-        return self.runner.enabled['height'] and self.runner.height.state is self._hover_state
+        return self.executive.hovering()
 
     @property
     def mode(self) -> Mode:
         return self.executive.mode
 
-    # -------------------------------------------------------------- executive plumbing
-    def _event(self, t: float, event: Event, **ctx: Any):
-        res = self.executive.process(event, **ctx)
-        self.events.append((t, 'executive', event.value, res.accepted, res.reason))
-        return res
+    @property
+    def tracker(self):
+        """The navigation layer's mission tracker (None when no mission is flown)."""
+        return self.navigation.tracker
 
-    def _apply_enables(self) -> None:
-        st = self.looping.state.value if self.looping.active else None
-        en = layer_enables(self.executive.mode, st)
+    @property
+    def looping(self):
+        """The looping automaton (the looping node's)."""
+        return self.loop.automaton
+
+    # -------------------------------------------------------------- the executive's effects
+    def _apply_executive(self, t: float) -> None:
         r = self.runner
-        r.enable(angle=en['angle'], height=en['height'], position=en['position'])
+        for e in self.executive.drain():
+            if e.kind == 'position_ref':
+                r.set_position_ref(*e.value)
+                self.navigation.set_reference(e.value[2], e.value[3])
+            elif e.kind == 'velocity_ref':
+                self.navigation.set_velocity_ref(e.value[0], e.value[1], t)
+                self._v_ref = (e.value[0], e.value[1])
+            elif e.kind == 'attitude_cmd':
+                r.set_attitude_ref(*e.value)
+            elif e.kind == 'thrust_cmd':
+                r.set_thrust(e.value)
+            elif e.kind == 'event':
+                self.events.append((t, 'executive', e.value[0], e.value[1], e.value[2]))
+        en = self.executive.enables()
+        for name in ('angle', 'height', 'position', 'navigation', 'looping'):
+            if self._enables[name] != en[name]:
+                self._enables[name] = en[name]
+                if name in ('angle', 'height', 'position'):
+                    r.enable(**{name: en[name]})
+                elif name == 'navigation' and not en[name]:
+                    self.navigation.stop_tracking('disabled')
+                elif name == 'looping':
+                    self.loop.set_enabled(en[name], t)
+                    self._apply_loop(t)
+        label = self.executive.label()
+        if not self.mode_labels or self.mode_labels[-1][1] != label:
+            self.mode_labels.append((t, label))
+            if not label.startswith('TRAJECTORY'):
+                self.navigation.stop_tracking(f'mode {label}')
+        self._apply_navigation(t)
 
+    def _apply_navigation(self, t: float) -> None:
+        for e in self.navigation.drain():
+            if e.kind == 'nav_state':
+                self.events.append((t, 'navigation', 'STATE', True, e.value))
+                self.executive.set_nav_state(e.value, t)
+                self._apply_executive(t)
+
+    def _apply_loop(self, t: float) -> None:
+        for e in self.loop.drain():
+            if e.kind == 'loop_state':
+                self.events.append((t, 'looping', 'STATE', True, e.value))
+                self.runner.level_first = self.level_first and e.value in LEVEL_FIRST_STATES
+                self.executive.set_loop_state(e.value, t)
+                self._apply_executive(t)
+            elif e.kind == 'loop_event':
+                name, _ = e.value
+                if name != 'STATE_CHANGED':
+                    self.events.append((t, 'looping', name, True, self.loop.automaton.state
+                                        .value))
+
+    # -------------------------------------------------------------- timetable
     def _handle(self, t: float, entry: TimetableEntry) -> bool:
         """Send one timetable request; True when done (accepted, or refused and no retry)."""
-        pos, vel, eul = self._meas()
         kind = entry.kind
+        ex = self.executive
         if kind == 'goal':
-            res = self._event(t, Event.GOAL)
-            if res.accepted:
-                self.tracker = None
+            ok, _ = ex.goal(entry.data['request'], t)
+            if ok:
                 self.stepper = None
-                self.sequencer.set_request(entry.data['request'])
-            return res.accepted or not entry.retry
-        if kind == 'pos_waypoints':
-            res = self._event(t, Event.SET_POSITION)
-            if res.accepted:
+        elif kind == 'pos_waypoints':
+            ok, _ = ex.request(Event.SET_POSITION, t)
+            if ok:
                 self.stepper = PositionWaypointStepper(entry.data['waypoints'],
                                                        entry.data['reach_m'],
                                                        entry.data['speed_m_s'])
                 self._stepper_target = None
-                self._hold_z = float(self.runner.position_ref[2])
-                self._hold_yaw = float(self.runner.position_ref[3])
-            return res.accepted or not entry.retry
-        if kind == 'mission':
+        elif kind == 'mission':
             if 'plan' not in entry.data:
-                entry.data['plan'] = prepare_mission(entry.data['waypoints'],
-                                                     variant=entry.data['variant'],
-                                                     **entry.data['planner'])
-            res = self._event(t, Event.MISSION_EXECUTE, plan_ready=True, hovering=self.hovering)
-            if res.accepted:
+                pos, _, _ = self._meas()
+                pts = [(float(x), float(y), float(pos[2])) for x, y in entry.data['waypoints']]
+                nav = self.navigation
+                cfg = nav.cfg
+                nav.cfg = replace(cfg, variant=entry.data['variant'],
+                                  **_planner_overrides(entry.data['planner']))
+                plan = nav.plan_mission(pts, pos[:2])
+                nav.cfg = cfg
+                self._apply_navigation(t)
+                if plan is None:
+                    return not entry.retry
+                entry.data['plan'] = plan
+                path = plan.planned_path()
+                ex.set_plan(tuple(path[0]), tuple(path[-1]))
+            ok, _ = ex.execute_mission(t)
+            if ok:
                 self.stepper = None
-                self.tracker = MissionTracker(entry.data['plan'], t)
                 self.missions.append((t, entry.data['plan']))
-                self._hold_z = float(self.runner.position_ref[2])
-                self._hold_yaw = float(self.runner.position_ref[3])
-            return res.accepted or not entry.retry
-        if kind == 'flip':
-            cfg = self.looping.config
-            res = self._event(t, Event.FLIP, hovering=self.hovering, altitude_m=float(pos[2]),
-                              safe_altitude_m=cfg.safe_altitude_m)
-            if res.accepted:
-                lr = self.looping.request(t, pos, eul[2], self.hovering)
-                self.events.append((t, 'looping', 'REQUEST', lr.accepted, lr.reason))
-                if not lr.accepted:  # cannot happen with the same guards; leave LOOPING
-                    self._event(t, Event.LOOP_ABORTED)
-                else:
-                    self.stepper = None
-                    self._loop_step(t)
-            return res.accepted or not entry.retry
-        raise ValueError(f'unknown timetable entry kind {kind!r}')
+        elif kind == 'flip':
+            ok, _ = ex.flip(t)
+            if ok:
+                self.stepper = None
+        elif kind in ('takeoff', 'land', 'failsafe', 'set_position', 'set_fly_by_wire'):
+            if kind == 'takeoff':
+                ok, _ = ex.takeoff(t)
+            else:
+                ok, _ = ex.request({'land': Event.LAND, 'failsafe': Event.FAILSAFE,
+                                    'set_position': Event.SET_POSITION,
+                                    'set_fly_by_wire': Event.SET_FLY_BY_WIRE}[kind], t)
+        else:
+            raise ValueError(f'unknown timetable entry kind {kind!r}')
+        self._apply_executive(t)
+        return ok or not entry.retry
 
-    # -------------------------------------------------------------- looping
+    # -------------------------------------------------------------- looping (500 Hz)
     def _loop_step(self, t: float) -> None:
         r = self.runner
         s = r.state
-        out = self.looping.update(t, float(s[2]), float(s[5]), float(s[11]), s[6:10])
-        self._loop_out = out
-        for ev in out.events:
-            name = 'STATE' if ev is LoopEvent.STATE_CHANGED else ev.value
-            self.events.append((t, 'looping', name, True, out.state.value))
-        if out.motor_voltages_v is not None:
-            r.set_motor_override(out.motor_voltages_v)
+        u = self.loop.step(t, s[0:3], r.euler()[2], self.hovering, float(s[5]), float(s[11]),
+                           s[6:10])
+        if u is not None:
+            r.set_motor_override(u)
         else:
             r.clear_motor_override()
-        if out.state is LoopState.CONTROL_ACTIVATION:
-            self.angle.active = self.level_first
-            rp = out.return_position_m
-            r.set_position_ref(rp[0], rp[1], rp[2], out.return_yaw_rad)
-            r.set_attitude_ref(0.0, 0.0, out.return_yaw_rad)
-        done = ({LoopEvent.LOOP_DONE, LoopEvent.RECOVERED} & set(out.events))
-        if done:
-            self.angle.active = False
-            ev = Event.LOOP_DONE if LoopEvent.LOOP_DONE in out.events else Event.LOOP_ABORTED
-            res = self._event(t, ev)
-            if res.accepted:
-                rp = out.return_position_m
-                self.sequencer.reset(PositionRequest(rp[0], rp[1], rp[2], out.return_yaw_rad))
-                r.set_position_ref(rp[0], rp[1], rp[2], out.return_yaw_rad)
-        self._apply_enables()
+        self._apply_loop(t)
 
     # -------------------------------------------------------------- one navigation tick
     def _nav_tick(self, t: float) -> None:
         r = self.runner
-        # 1. timetable
+        # 1. the operator: timetable entries due, the joystick
         while self._next_entry < len(self.timetable) and \
                 self.timetable[self._next_entry].t_s <= t + 1e-9:
             self._pending.append(self.timetable[self._next_entry])
             self._next_entry += 1
+        smp = self._sample(t)
         still = []
         for entry in self._pending:
             if not self._handle(t, entry):
                 still.append(entry)
         self._pending = still
-        pos, vel, eul = self._meas()
-        yaw = eul[2]
-        # 2. joystick
         sticks = self.joystick(t) if self.joystick is not None else None
-        self._thr = False
-        self._v_ref = (math.nan, math.nan)
-        if sticks is not None:
-            db = self.fbw.config.deadband
-            deflected = max(abs(sticks.x), abs(sticks.y), abs(sticks.throttle)) > db
-            if deflected and self.mode in (Mode.POSITION, Mode.TRAJECTORY):
-                res = self._event(t, Event.JOY_ACTIVE)
-                if res.accepted:
-                    self.tracker = None
-                    self.stepper = None
-                    self.fbw.reset(float(r.position_ref[2]))
-                    self._hold_yaw = float(r.position_ref[3])
-        # 3. mode outputs
-        mode = self.mode
+        if self.stepper is not None and self.mode is Mode.POSITION:
+            target = self.stepper.update(smp.position_m, smp.velocity_m_s)
+            if target is not None and (self._stepper_target is None or
+                                       not np.array_equal(target, self._stepper_target)):
+                self._stepper_target = np.array(target)
+                ref = self.executive.ref_or_pose()
+                self.executive.goal(PositionRequest(float(target[0]), float(target[1]),
+                                                    ref[2], ref[3]), t)
+                self._apply_executive(t)
+        # 2. the executive's tick (50 Hz, as the node); its outputs hold until the next one
+        if self._ticks % self._exec_div == 0:
+            self._thr = False
+            self._v_ref = (math.nan, math.nan)
+            yaw = 0.0
+            self.executive.tick(t, sticks if sticks is not None else StickInput(), yaw,
+                                state_fresh=True)
+            fb = self.executive.last_fbw
+            if self.mode is Mode.FLY_BY_WIRE and fb is not None:
+                self._thr = bool(fb.throttle_applied)
+            self._apply_executive(t)
+        self._ticks += 1
+        # 3. the navigation layer (100 Hz on the state, while enabled)
         self._nav_u = (math.nan, math.nan)
         self._nav_sat = False
         self._nav_ref = (math.nan, math.nan)
-        if mode is Mode.FLY_BY_WIRE:
-            cmd = self.fbw.update(t, sticks if sticks is not None else StickInput(), pos, vel,
-                                  yaw)
-            self._v_ref = cmd.v_ref_body_m_s
-            self._thr = cmd.throttle_applied
-            r.set_position_ref(pos[0], pos[1], cmd.z_ref_m, self._hold_yaw)
-            r.set_attitude_ref(cmd.roll_ref_rad, cmd.pitch_ref_rad, self._hold_yaw,
-                               disable_position=True)
-            self._nav_u = (math.degrees(cmd.pitch_ref_rad), math.degrees(-cmd.roll_ref_rad))
-            self._nav_sat = cmd.saturated
-            if cmd.hold_request is not None:
-                res = self._event(t, Event.SET_POSITION)
-                if res.accepted:
-                    h = cmd.hold_request
-                    ref = PositionRequest(h.position_m[0], h.position_m[1], h.position_m[2],
-                                          h.yaw_rad)
-                    self.sequencer.reset(ref)
-                    r.set_position_ref(ref.x_m, ref.y_m, ref.z_m, ref.yaw_rad)
-        elif mode is Mode.TRAJECTORY and self.tracker is not None:
-            cmd = self.tracker.update(t, pos[:2], vel[:2], yaw)
-            if cmd.done:
-                res = self._event(t, Event.MISSION_DONE)
-                if res.accepted:
-                    fx, fy = cmd.reference_xy
-                    ref = PositionRequest(fx, fy, self._hold_z, self._hold_yaw)
-                    self.sequencer.reset(ref)
-                    r.set_position_ref(fx, fy, self._hold_z, self._hold_yaw)
-                    self.tracker = None
-            else:
-                r.set_position_ref(cmd.reference_xy[0], cmd.reference_xy[1], self._hold_z,
-                                   self._hold_yaw)
-                r.set_attitude_ref(cmd.roll_ref_rad, cmd.pitch_ref_rad, self._hold_yaw,
-                                   disable_position=True)
+        if self._enables['navigation']:
+            cmd = self.navigation.update(self.executive.label(), smp)
+            if cmd is not None:
+                r.set_attitude_ref(cmd.roll_rad, cmd.pitch_rad, cmd.yaw_rad)
                 self._nav_u = cmd.u_deg
                 self._nav_sat = cmd.saturated
-                self._nav_ref = cmd.reference_xy
-        mode = self.mode
-        if mode is Mode.POSITION:
-            if self.stepper is not None:
-                target = self.stepper.update(pos, vel)
-                if target is not None and (self._stepper_target is None or
-                                           not np.array_equal(target, self._stepper_target)):
-                    self._stepper_target = np.array(target)
-                    res = self._event(t, Event.GOAL)
-                    if res.accepted:
-                        self.sequencer.set_request(PositionRequest(
-                            float(target[0]), float(target[1]), self._hold_z, self._hold_yaw))
-            hs = r.height.state.value if r.enabled['height'] else 'OFF'
-            out = self.sequencer.update(None, pos, vel, yaw, hs)
-            x, y, z = out.position_ref_m
-            r.set_position_ref(x, y, z, out.yaw_ref_rad)
-        self._apply_enables()
+                if cmd.reference_xy is not None:
+                    self._nav_ref = cmd.reference_xy
+                if self.mode is Mode.TRAJECTORY and not self._mission_started:
+                    self._mission_started = True
+            self._apply_navigation(t)
+        if self.mode is not Mode.TRAJECTORY:
+            self._mission_started = False
 
     def _log_row(self, t: float) -> None:
-        lo = self._loop_out
+        lo = self.loop.last
         mode = self.mode
-        if mode is Mode.POSITION:
+        sub = self.executive.substate() if mode is not Mode.LOOPING else \
+            self.loop.automaton.state.value
+        if mode is Mode.POSITION and sub == 'HOLD':
             sub = self.sequencer.substate.value
-        elif mode is Mode.FLY_BY_WIRE:
-            sub = self.fbw.phase.value
-        elif mode is Mode.LOOPING:
-            sub = self.looping.state.value
-        else:
-            sub = ''
-        self._rows.append((t, mode.value, sub, self.looping.state.value,
+        self._rows.append((t, mode.value, sub, self.loop.automaton.state.value,
                            lo.rotation_rad if lo is not None else 0.0, self._nav_u,
                            self._nav_sat, self._nav_ref, self._v_ref, self._thr))
 
@@ -516,14 +512,10 @@ class MissionRunner:
             t = r.t_s
             self._nav_tick(t)
             self._log_row(t)
-            if self.looping.active:
-                r.run(LOOP_DT_S)
-                for _ in range(n_sub - 1):
-                    if self.looping.active:
-                        self._loop_step(r.t_s)
-                    r.run(LOOP_DT_S)
-                if self.looping.active:
+            if self.loop.enabled:
+                for _ in range(n_sub):
                     self._loop_step(r.t_s)
+                    r.run(LOOP_DT_S)
             else:
                 r.run(NAV_DT_S)
 
@@ -543,3 +535,19 @@ class MissionRunner:
                           reference_xy=arr2(cols[7]), v_ref_body=arr2(cols[8]),
                           throttle_applied=np.array(cols[9], dtype=bool),
                           events=list(self.events))
+
+
+#: looping/state values in which the angle layer levels first (as the angle node)
+LEVEL_FIRST_STATES = ('CONTROL_ACTIVATION', 'ABORTED')
+
+
+def _planner_overrides(planner: Dict[str, Any]) -> Dict[str, Any]:
+    """prepare_mission keywords of a timetable mission entry -> NavigationConfig fields."""
+    names = {'v_nom': 'v_nom_m_s', 'v_max': 'v_max_m_s', 'a_max': 'a_max_m_s2',
+             'refine_eps_m': 'refine_eps_m', 'line_speed_m_s': 'line_speed_m_s'}
+    out = {}
+    for k, v in planner.items():
+        if k not in names:
+            raise ValueError(f'mission planner option {k!r} not one of {sorted(names)}')
+        out[names[k]] = 0.0 if (k == 'refine_eps_m' and v is None) else float(v)
+    return out

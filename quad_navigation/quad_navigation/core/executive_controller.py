@@ -156,6 +156,7 @@ class ExecutiveController:
         self.fresh = False
         self.joy_was_active = False
         self.last_resort_diag_s = -1e9
+        self.last_fbw = None            # the FlyByWireCommand of the last FLY_BY_WIRE tick
         self._effects: List[Effect] = []
 
     # --- bookkeeping ---------------------------------------------------------------------------
@@ -197,10 +198,14 @@ class ExecutiveController:
             self._emit('position_ref', new)
 
     def hold(self, x: float, y: float, z: float, yaw: float) -> None:
-        """POSITION holds a point: the sequencer is reset to it (no sequencing)."""
+        """POSITION holds a point: the sequencer is reset to it (no sequencing).
+
+        Always published (``force``): in FLY_BY_WIRE the reference's xy follows the vehicle
+        without being published, so the layers re-enabled by the hold must get it now (found by
+        the batch twin: the position layer flew back to a 1 s old reference)."""
         self.seq.reset(PositionRequest(x, y, z, wrap_angle(yaw)))
         self.pos_hold = True
-        self.set_ref(x, y, z, yaw)
+        self.set_ref(x, y, z, yaw, force=True)
 
     # --- inputs ----------------------------------------------------------------------------
     def set_state(self, sample: VehicleSample) -> None:
@@ -234,6 +239,7 @@ class ExecutiveController:
 
     # --- requests --------------------------------------------------------------------------
     def refuse(self, what: str, reason: str) -> Tuple[bool, str]:
+        self._emit('event', (what, False, reason))
         self._log('warning', f'{what} refused: {reason}')
         self._diag('WARN', 'request', f'{what} refused: {reason}', mode=self.label())
         return False, reason
@@ -243,6 +249,7 @@ class ExecutiveController:
         res = self.exe.process(event, **ctx)
         if not res.accepted:
             return self.refuse(event.value, res.reason)
+        self._emit('event', (event.value, True, ''))
         self._on_transition(res, t_s)
         return True, f'{res.source.value} -> {res.target.value} ({res.row})'
 
@@ -442,6 +449,7 @@ class ExecutiveController:
     def _fly_by_wire(self, t_s: float, dt: float, sticks: StickInput, yaw_stick: float) -> None:
         o = self.state
         cmd = self.fbw.update(t_s, sticks, o.position_m, o.velocity_m_s, o.yaw_rad)
+        self.last_fbw = cmd
         _, _, _, ryaw = self.ref_or_pose()
         yaw_rate = self.cfg.yaw_rate_rad_s * yaw_stick
         ryaw = wrap_angle(ryaw + yaw_rate * dt)

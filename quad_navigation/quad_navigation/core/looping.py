@@ -29,6 +29,8 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
+from quad_plant.core.rotation import tilt_angle, tilt_error_body  # noqa: F401 (re-exported)
+
 __all__ = [
     'LoopState',
     'LoopEvent',
@@ -40,6 +42,7 @@ __all__ = [
     'tau1_with_lag',
     'tilt_angle_rad',
     'tilt_error_body',
+    'LoopingController',
 ]
 
 
@@ -89,36 +92,8 @@ def tau1_with_lag(omega_flip_rad_s: float, inertia_yy_kg_m2: float, arm_length_m
 
 
 def tilt_angle_rad(q_wxyz: Sequence[float]) -> float:
-    """Angle between body z and world z from a unit quaternion [w, x, y, z] (body -> world).
-
-    Valid through 90 deg pitch (no Euler angles): cos(tilt) = R_33 = 1 - 2 (x^2 + y^2).
-    """
-    w, x, y, z = (float(v) for v in q_wxyz)
-    n2 = w * w + x * x + y * y + z * z
-    s = math.sqrt((x * x + y * y) / n2) if n2 > 0.0 else 0.0
-    return 2.0 * math.asin(min(s, 1.0))
-
-
-def tilt_error_body(q_wxyz: Sequence[float]) -> np.ndarray:
-    """Quaternion-based level-first attitude error: rotation vector (body frame) [rad] that
-    takes the body z axis onto world z (roll/pitch part only; yaw is free).
-
-    Returns:
-        (3,) rotation vector in body FLU; its norm is tilt_angle_rad(q); its z is 0.
-    """
-    w, x, y, z = (float(v) for v in q_wxyz)
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    w, x, y, z = w / n, x / n, y / n, z / n
-    # world z expressed in body: third row of R, i.e. R^T e_z
-    zb = np.array([2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)])
-    axis = np.cross(np.array([0.0, 0.0, 1.0]), zb)
-    s = float(np.linalg.norm(axis))
-    angle = math.atan2(s, float(zb[2]))
-    if s < 1e-12:
-        if zb[2] > 0.0:
-            return np.zeros(3)
-        return np.array([0.0, angle, 0.0])   # upside down: any horizontal axis; use pitch
-    return axis / s * angle
+    """Angle between body z and world z [rad] (quad_plant.core.rotation.tilt_angle)."""
+    return tilt_angle(q_wxyz)
 
 
 @dataclass(frozen=True)
@@ -361,3 +336,108 @@ class LoopingAutomaton:
         self._aborted = True
         events.append(LoopEvent.ABORTED)
         self._enter(LoopState.CONTROL_ACTIVATION, t_s)
+
+
+class LoopingController:
+    """The looping node's behaviour around the automaton, ROS-free (the node and the batch
+    twin both drive it).
+
+    - ``set_enabled(on, t_s)``: the executive's ``looping/enable``. Disabling abandons a flip in
+      progress (reported) and resets the automaton (state DORMANT).
+    - ``step(t_s, position_m, yaw_rad, hovering, vz_m_s, omega_y_rad_s, q_wxyz)``: at the angle
+      rate (500 Hz) while enabled. The first step after an enable makes the flip request (the
+      guards: altitude, hovering); then the automaton runs. Returns the open-loop rotor voltages
+      (4,) [V] or None when the closed loop is in charge; on entering CONTROL_ACTIVATION it
+      returns once the torque-free hover voltage (the handover: the motors hold the last command
+      until the angle layer answers).
+
+    Effects (``drain()``): 'loop_state' (the string published on ``looping/state``: DORMANT,
+    LIFT_OFF, SPIN, SPINNING, COUNTER_SPIN, CONTROL_ACTIVATION, ABORTED (control activation after
+    an abort), DONE, RECOVERED, 'REFUSED: <reason>'), 'loop_event' ((LoopEvent, rotation_rad)),
+    'diag' and 'log' (as the executive controller's).
+    """
+
+    def __init__(self, config: LoopingConfig, hover_voltage_v: float) -> None:
+        self.config = config
+        self.hover_voltage_v = float(hover_voltage_v)
+        self.automaton = LoopingAutomaton(config)
+        self.enabled = False
+        self.armed = False
+        self.state = ''
+        self.peak_rate = 0.0
+        self.last: Optional[LoopingOutput] = None
+        self._effects: list = []
+        self._set_state('DORMANT')
+
+    def drain(self) -> list:
+        out, self._effects = self._effects, []
+        return out
+
+    def _emit(self, kind: str, value) -> None:
+        from .executive_controller import Effect  # noqa: PLC0415
+        self._effects.append(Effect(kind, value))
+
+    def _set_state(self, state: str) -> None:
+        if state != self.state:
+            self.state = state
+            self._emit('loop_state', state)
+
+    def set_enabled(self, on: bool, t_s: float) -> None:
+        on = bool(on)
+        if on == self.enabled:
+            return
+        self.enabled = on
+        if on:
+            self.armed = False
+            return
+        if self.automaton.active:
+            self._emit('diag', ('WARN', 'flip', f'disabled during '
+                                f'{self.automaton.state.value}: flip abandoned', {}))
+        self.automaton = LoopingAutomaton(self.config)
+        self._set_state('DORMANT')
+
+    def step(self, t_s: float, position_m, yaw_rad: float, hovering: bool, vz_m_s: float,
+             omega_y_rad_s: float, q_wxyz) -> Optional[np.ndarray]:
+        if not self.enabled:
+            return None
+        if not self.armed:
+            self.armed = True
+            res = self.automaton.request(t_s, position_m, yaw_rad, hovering)
+            if not res.accepted:
+                self._emit('diag', ('WARN', 'flip', f'flip refused: {res.reason}', {}))
+                self._emit('log', ('warning', f'flip refused: {res.reason}'))
+                self._set_state(f'REFUSED: {res.reason}')
+                return None
+            self.peak_rate = 0.0
+            self._emit('loop_event', ('REQUEST', 0.0))
+            self._emit('diag', ('OK', 'flip', 'flip started',
+                                {'t_s': t_s, 'tau1_s': self.config.tau1_s}))
+        if not self.automaton.active:
+            return None
+        self.peak_rate = max(self.peak_rate, abs(float(omega_y_rad_s)))
+        before = self.automaton.state
+        out = self.automaton.update(t_s, float(position_m[2]), float(vz_m_s),
+                                    float(omega_y_rad_s), q_wxyz)
+        self.last = out
+        for ev in out.events:
+            self._emit('loop_event', (ev.value, out.rotation_rad))
+        ev = set(out.events)
+        if LoopEvent.ABORTED in ev:
+            self._emit('diag', ('ERROR', 'flip', f'flip aborted in {before.value} '
+                                f'(rotation {math.degrees(out.rotation_rad):.0f} deg)', {}))
+        if LoopEvent.LOOP_DONE in ev or LoopEvent.RECOVERED in ev:
+            done = 'DONE' if LoopEvent.LOOP_DONE in ev else 'RECOVERED'
+            self._emit('diag', ('OK', 'flip', f'flip {done.lower()}: rotation '
+                                f'{math.degrees(out.rotation_rad):.0f} deg, peak omega_y '
+                                f'{self.peak_rate:.1f} rad/s', {'t_s': t_s}))
+            self._set_state(done)
+        elif out.state is LoopState.CONTROL_ACTIVATION and out.aborted:
+            self._set_state('ABORTED')
+        elif out.state is not before or self.state != out.state.value:
+            self._set_state(out.state.value)
+        if out.motor_voltages_v is not None:
+            return out.motor_voltages_v
+        if before is not LoopState.CONTROL_ACTIVATION and \
+                out.state is LoopState.CONTROL_ACTIVATION:
+            return np.full(4, self.hover_voltage_v)
+        return None

@@ -1,0 +1,244 @@
+"""Layer 4's navigation behaviour, ROS-free: one implementation for the node and the batch twin.
+
+:class:`NavigationController` is what the navigation node does between its messages: it
+validates a waypoint mission (finite, inside the envelope, not too many, none while a mission is
+flown), prepends the vehicle's position when the first waypoint is away from it (the LQT
+reference must start where the vehicle is), plans it (Ho-Cook + LQT, :mod:`.mission`), and then,
+while enabled, tracks it in TRAJECTORY (the LQT, attitude references clamped to 8 deg) or runs
+the fly-by-wire velocity loop in FLY_BY_WIRE (MODEL_SPEC 6.7, from the executive's velocity
+reference). Its state -- IDLE, PLANNED, TRACKING, DONE, REFUSED -- is what the node publishes on
+``navigation/state`` and what the executive's mission guards read.
+
+The navigation node (quad_navigation/navigation_node.py) and the batch twin
+(:mod:`.batch_mission`) both drive it; effects (state changes, diagnostics) are drained like
+the executive's.
+
+Units: SI, angles in rad, world ENU. Pure numpy; never imports ROS.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from typing import Any, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from quad_plant.core.rotation import world_to_yaw_frame
+
+from .executive_controller import Effect, VehicleSample
+from .fly_by_wire import FlyByWireConfig, velocity_controller
+from .mission import MissionPlan, MissionTracker, MissionVariant, prepare_mission
+
+__all__ = ['NavigationConfig', 'NavigationController', 'AttitudeCommand']
+
+
+@dataclass(frozen=True)
+class NavigationConfig:
+    """The navigation layer's settings (the node's parameters, copied once).
+
+    Attributes:
+        variant: MissionVariant (LQT: the Ho-Cook plan; LQT_STAR: the straight legs).
+        v_nom_m_s, v_max_m_s, a_max_m_s2: planner timing and limits (MODEL_SPEC 7).
+        refine_eps_m: midpoint insertion tolerance [m] (0 = off).
+        line_speed_m_s: LQT* speed along the legs [m/s].
+        max_points: most waypoints in one mission.
+        xy_max_m, z_min_m, z_max_m: the waypoint envelope [m].
+        prepend_tolerance_m: prepend the vehicle's position when the first waypoint is farther.
+        velocity_ref_timeout_s: an older velocity reference counts as zero (brake) [s].
+        fbw: FlyByWireConfig of the velocity loop (K_v, tilt limit).
+    """
+
+    variant: MissionVariant = MissionVariant.LQT
+    v_nom_m_s: float = 1.0
+    v_max_m_s: float = 2.0
+    a_max_m_s2: float = 0.5
+    refine_eps_m: float = 0.0
+    line_speed_m_s: float = 2.0
+    max_points: int = 50
+    xy_max_m: float = 10.0
+    z_min_m: float = 0.3
+    z_max_m: float = 10.0
+    prepend_tolerance_m: float = 0.05
+    velocity_ref_timeout_s: float = 0.5
+    fbw: FlyByWireConfig = field(default_factory=FlyByWireConfig)
+
+
+@dataclass(frozen=True)
+class AttitudeCommand:
+    """An attitude reference of the navigation layer.
+
+    Attributes:
+        roll_rad, pitch_rad, yaw_rad: ZYX references [rad] (roll/pitch clamped).
+        saturated: a tilt reference hit the clamp.
+        u_deg: (u_x, u_y) world tilt command [deg] (LQT output after the clamp; the velocity
+            loop's equivalent in FLY_BY_WIRE).
+        reference_xy: the LQT reference at this instant (None in FLY_BY_WIRE).
+        done: the mission's horizon is over (TRAJECTORY).
+    """
+
+    roll_rad: float
+    pitch_rad: float
+    yaw_rad: float
+    saturated: bool
+    u_deg: Tuple[float, float]
+    reference_xy: Optional[Tuple[float, float]] = None
+    done: bool = False
+
+
+class NavigationController:
+    """Plans missions and produces layer 4's attitude references (see the module docstring)."""
+
+    def __init__(self, config: Optional[NavigationConfig] = None) -> None:
+        self.cfg = config if config is not None else NavigationConfig()
+        self.state = ''
+        self.plan: Optional[MissionPlan] = None
+        self.tracker: Optional[MissionTracker] = None
+        self.hold_yaw: Optional[float] = None
+        self.ref_yaw: Optional[float] = None
+        self.ref_z: Optional[float] = None
+        self.v_ref: Tuple[float, float] = (0.0, 0.0)
+        self.v_ref_t: Optional[float] = None
+        self.ticks = 0
+        self.saturated_ticks = 0
+        self._effects: List[Effect] = []
+        self.set_state('IDLE')
+
+    # --- bookkeeping ---------------------------------------------------------------------------
+    def drain(self) -> List[Effect]:
+        """Effects since the last drain: 'nav_state' (value), 'diag', 'log'."""
+        out, self._effects = self._effects, []
+        return out
+
+    def _diag(self, level: str, name: str, message: str, **values: Any) -> None:
+        self._effects.append(Effect('diag', (level, name, message, values)))
+
+    def set_state(self, state: str) -> None:
+        if state != self.state:
+            self.state = state
+            self._effects.append(Effect('nav_state', state))
+
+    def refuse(self, what: str, reason: str) -> None:
+        self._effects.append(Effect('log', ('warning', f'{what} refused: {reason}')))
+        self._diag('ERROR', what, f'{what} refused: {reason}')
+
+    # --- inputs --------------------------------------------------------------------------------
+    def set_reference(self, z_m: float, yaw_rad: float) -> None:
+        """The executive's position reference: the yaw to hold and the mission's z."""
+        self.ref_z, self.ref_yaw = float(z_m), float(yaw_rad)
+
+    def set_velocity_ref(self, vx_m_s: float, vy_m_s: float, t_s: float) -> bool:
+        """The executive's fly-by-wire velocity reference (yaw-aligned frame); False if refused."""
+        if not (math.isfinite(vx_m_s) and math.isfinite(vy_m_s)):
+            self.refuse('velocity_ref', 'not finite')
+            return False
+        self.v_ref = (float(vx_m_s), float(vy_m_s))
+        self.v_ref_t = float(t_s)
+        return True
+
+    def velocity_ref_fresh(self, t_s: float) -> bool:
+        return self.v_ref_t is not None and t_s - self.v_ref_t <= self.cfg.velocity_ref_timeout_s
+
+    def stop_tracking(self, why: str) -> None:
+        """Cancel a mission being flown (disabled, mode left TRAJECTORY)."""
+        if self.tracker is not None:
+            self.tracker = None
+            if self.state == 'TRACKING':
+                self._diag('WARN', 'mission', f'mission cancelled ({why})')
+                self.plan = None
+                self.set_state('IDLE')
+
+    # --- missions ------------------------------------------------------------------------------
+    def validate(self, points_xyz: Sequence[Sequence[float]]) -> np.ndarray:
+        """The mission's (m, 2) xy points, checked (ValueError naming the bad entry)."""
+        c = self.cfg
+        if self.state == 'TRACKING':
+            raise ValueError('a mission is being flown (cancel it first)')
+        n = len(points_xyz)
+        if n == 0:
+            raise ValueError('no waypoints')
+        if n > c.max_points:
+            raise ValueError(f'{n} waypoints, more than max_points={c.max_points}')
+        pts = []
+        for i, p in enumerate(points_xyz):
+            x, y, z = (float(v) for v in p)
+            if not all(math.isfinite(v) for v in (x, y, z)):
+                raise ValueError(f'waypoint {i} has a NaN or Inf coordinate')
+            if abs(x) > c.xy_max_m or abs(y) > c.xy_max_m:
+                raise ValueError(f'waypoint {i} ({x:g}, {y:g}) outside |x|,|y| <= '
+                                 f'{c.xy_max_m:g} m')
+            if not c.z_min_m <= z <= c.z_max_m:
+                raise ValueError(f'waypoint {i} z={z:g} outside [{c.z_min_m:g}, '
+                                 f'{c.z_max_m:g}] m')
+            pts.append((x, y))
+        return np.array(pts, dtype=float)
+
+    def plan_mission(self, points_xyz: Sequence[Sequence[float]],
+                     here_xy: Optional[Sequence[float]]) -> Optional[MissionPlan]:
+        """Validate, prepend the vehicle's position if needed, plan; None when refused."""
+        c = self.cfg
+        try:
+            xy = self.validate(points_xyz)
+            if here_xy is not None:
+                here = np.asarray(here_xy, dtype=float)[:2]
+                if float(np.hypot(*(xy[0] - here))) > c.prepend_tolerance_m:
+                    xy = np.vstack([here, xy])
+            if xy.shape[0] < 2:
+                raise ValueError('the mission needs a waypoint away from the current position')
+            plan = prepare_mission(xy, variant=c.variant, v_nom=c.v_nom_m_s, v_max=c.v_max_m_s,
+                                   a_max=c.a_max_m_s2,
+                                   refine_eps_m=c.refine_eps_m if c.refine_eps_m > 0.0 else None,
+                                   line_speed_m_s=c.line_speed_m_s)
+        except ValueError as exc:   # PlannerError is a ValueError
+            self.refuse('waypoints', str(exc))
+            if self.state != 'TRACKING':
+                self.set_state('REFUSED')
+            return None
+        self.plan = plan
+        self.set_state('PLANNED')
+        return plan
+
+    def planned_path_z(self, here_z: Optional[float]) -> float:
+        """The z drawn on planned_path: the held reference, else the vehicle's height."""
+        return self.ref_z if self.ref_z is not None else (here_z if here_z is not None else 0.0)
+
+    # --- the 100 Hz step -----------------------------------------------------------------------
+    def update(self, mode_label: str, sample: VehicleSample) -> Optional[AttitudeCommand]:
+        """One step on a state sample while enabled: the attitude reference, or None."""
+        if mode_label.startswith('TRAJECTORY'):
+            return self._track(sample)
+        if mode_label.startswith('FLY_BY_WIRE'):
+            return self._velocity_loop(sample)
+        return None
+
+    def _yaw(self, o: VehicleSample) -> float:
+        return self.ref_yaw if self.ref_yaw is not None else float(o.yaw_rad)
+
+    def _track(self, o: VehicleSample) -> Optional[AttitudeCommand]:
+        if self.tracker is None:
+            if self.plan is None or self.state != 'PLANNED':
+                return None
+            self.tracker = MissionTracker(self.plan, o.t_s)
+            self.hold_yaw = self._yaw(o)
+            self.set_state('TRACKING')
+            self._diag('OK', 'mission', 'mission started', t_s=o.t_s)
+        cmd = self.tracker.update(o.t_s, o.position_m[:2], o.velocity_m_s[:2], self.hold_yaw)
+        self.ticks += 1
+        self.saturated_ticks += int(cmd.saturated)
+        if cmd.done and self.state == 'TRACKING':
+            self.set_state('DONE')
+            ref = cmd.reference_xy
+            err = float(np.hypot(ref[0] - o.position_m[0], ref[1] - o.position_m[1]))
+            self._diag('OK', 'mission', f'mission done, final error {err:.3f} m',
+                       saturated_steps=self.tracker.saturated_steps, steps=self.tracker.steps)
+        return AttitudeCommand(cmd.roll_ref_rad, cmd.pitch_ref_rad, self.hold_yaw,
+                               bool(cmd.saturated), tuple(cmd.u_deg),
+                               tuple(cmd.reference_xy), bool(cmd.done))
+
+    def _velocity_loop(self, o: VehicleSample) -> AttitudeCommand:
+        v_ref = self.v_ref if self.velocity_ref_fresh(o.t_s) else (0.0, 0.0)
+        v_body = world_to_yaw_frame(o.velocity_m_s[:2], o.yaw_rad)
+        roll, pitch, sat = velocity_controller(v_ref, v_body, self.cfg.fbw)
+        self.ticks += 1
+        self.saturated_ticks += int(sat)
+        return AttitudeCommand(roll, pitch, self._yaw(o), bool(sat),
+                               (math.degrees(pitch), math.degrees(-roll)))
