@@ -7,7 +7,11 @@ velocities solve the tridiagonal system M V = A (Thomas algorithm); m = 3 and m 
 special cases of section 7. Segment durations start from the chord lengths (t_k = |D_k| /
 v_nom) and are scaled uniformly until the peak speed and acceleration meet v_max / a_max.
 An optional "modified Taylor" refinement inserts chord midpoints where the spline deviates
-from the chord by more than epsilon (at most 6 rounds).
+from the chord by more than epsilon (at most 6 rounds). An optional workspace limit (Table 2,
+"max position 5.25 m") is enforced the same way: chord midpoints are inserted into the segments
+whose spline leaves the workspace box until the whole trajectory is inside it (at most 6
+rounds), and the plan is refused with a PlannerError naming the peak if it still is not.
+Uniform time scaling cannot help here: it changes the timing, never the path.
 
 Times are in s, positions in m (world ENU), velocities in m/s, accelerations in m/s^2.
 Pure numpy; never imports ROS.
@@ -32,6 +36,7 @@ __all__ = [
     'hocook_coefficients',
     'polyline_deviation',
     'straight_line_reference',
+    'workspace_bounds',
 ]
 
 #: Upper bound on the refinement rounds (MODEL_SPEC section 7).
@@ -223,6 +228,9 @@ class HoCookTrajectory:
         peak_accel_m_s2: largest |acceleration| on the dense grid [m/s^2].
         time_scale: product of the scaling factors applied to the chord-length timing.
         refinement_rounds: refinement rounds that inserted points.
+        workspace_rounds: rounds that inserted points to bring the path into the workspace.
+        workspace_m: (d, 2) workspace box [[min, max] per axis] [m] the plan was checked
+            against, or None (no limit).
     """
 
     waypoints: np.ndarray
@@ -235,6 +243,8 @@ class HoCookTrajectory:
     peak_accel_m_s2: float
     time_scale: float
     refinement_rounds: int
+    workspace_rounds: int = 0
+    workspace_m: Optional[np.ndarray] = None
 
     @property
     def duration_s(self) -> float:
@@ -354,9 +364,59 @@ def _clean_waypoints(waypoints) -> np.ndarray:
     return x
 
 
+def workspace_bounds(limit, dim: int) -> np.ndarray:
+    """Workspace box from a limit.
+
+    Args:
+        limit: a scalar L > 0 (|x_i| <= L on every axis, the Table 2 "max position") or a
+            (dim, 2) array of [min, max] per axis [m].
+        dim: number of axes.
+
+    Returns:
+        (dim, 2) box [m].
+
+    Raises:
+        PlannerError: on a non-finite, non-positive or empty box.
+    """
+    arr = np.asarray(limit, dtype=float)
+    if arr.ndim == 0:
+        if not (np.isfinite(arr) and arr > 0.0):
+            raise PlannerError(f'workspace limit must be > 0, got {float(arr)}')
+        box = np.tile([-float(arr), float(arr)], (dim, 1))
+    else:
+        box = arr.reshape(dim, 2) if arr.size == 2 * dim else None
+        if box is None:
+            raise PlannerError(f'workspace box must have shape ({dim}, 2), got {arr.shape}')
+    if not (np.all(np.isfinite(box)) and np.all(box[:, 1] > box[:, 0])):
+        raise PlannerError(f'workspace box must be finite with min < max, got {box.tolist()}')
+    return box
+
+
+def _outside_box(pos: np.ndarray, box: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    return np.any((pos < box[None, :, 0] - tol) | (pos > box[None, :, 1] + tol), axis=1)
+
+
+def _box_text(box: np.ndarray) -> str:
+    if np.allclose(box[:, 0], -box[:, 1]) and np.allclose(box[:, 1], box[0, 1]):
+        return f'|x_i| <= {box[0, 1]:g} m'
+    return ' x '.join(f'[{lo:g}, {hi:g}]' for lo, hi in box) + ' m'
+
+
+def _with_midpoints(x: np.ndarray, segments) -> np.ndarray:
+    bad = set(int(k) for k in segments)
+    pts = []
+    for k in range(x.shape[0] - 1):
+        pts.append(x[k])
+        if k in bad:
+            pts.append(0.5 * (x[k] + x[k + 1]))
+    pts.append(x[-1])
+    return np.array(pts)
+
+
 def plan_hocook(waypoints, v_nom: float = 1.0, v_max: float = 2.0, a_max: float = 0.5,
                 refine_eps_m: Optional[float] = None,
-                samples_per_segment: int = SAMPLES_PER_SEGMENT) -> HoCookTrajectory:
+                samples_per_segment: int = SAMPLES_PER_SEGMENT,
+                workspace_limit_m=None) -> HoCookTrajectory:
     """Plan a modified Ho-Cook trajectory through the waypoints.
 
     Args:
@@ -366,14 +426,26 @@ def plan_hocook(waypoints, v_nom: float = 1.0, v_max: float = 2.0, a_max: float 
         a_max: acceleration limit after time scaling [m/s^2] ([PROP] 0.5).
         refine_eps_m: midpoint-refinement tolerance [m]; None disables it (paper default).
         samples_per_segment: dense-grid density for the peak search (>= 400).
+        workspace_limit_m: None (no limit), a scalar L (|x_i| <= L on every axis: Table 2's
+            5.25 m) or a (d, 2) box [m]. The waypoints must lie inside it; where the spline
+            leaves it, chord midpoints are inserted into the offending segments (up to
+            MAX_REFINEMENT_ROUNDS rounds, after the epsilon refinement).
 
     Returns:
         The planned HoCookTrajectory.
 
     Raises:
-        PlannerError: on bad input.
+        PlannerError: on bad input, a waypoint outside the workspace, or a path that is still
+            outside it after MAX_REFINEMENT_ROUNDS rounds (the message gives the peak).
     """
     x = _clean_waypoints(waypoints)
+    box = None if workspace_limit_m is None else workspace_bounds(workspace_limit_m, x.shape[1])
+    if box is not None:
+        out = _outside_box(x, box)
+        if np.any(out):
+            i = int(np.argmax(out))
+            raise PlannerError(f'waypoint {i} {x[i].tolist()} is outside the workspace '
+                               f'{_box_text(box)}')
     for name, val in (('v_nom', v_nom), ('v_max', v_max), ('a_max', a_max)):
         if not (np.isfinite(val) and val > 0.0):
             raise PlannerError(f'{name} must be > 0, got {val}')
@@ -401,11 +473,31 @@ def plan_hocook(waypoints, v_nom: float = 1.0, v_max: float = 2.0, a_max: float 
         new_pts.append(x[-1])
         x = np.array(new_pts)
         rounds += 1
+    ws_rounds = 0
+    while box is not None:
+        grid = _dense_grid(times, samples_per_segment)
+        seg = np.clip(np.searchsorted(times, grid, side='right') - 1, 0, durations.size - 1)
+        pos, _, _ = _poly_eval(coeffs[seg], grid - times[seg])
+        out = _outside_box(pos, box)
+        if not np.any(out):
+            break
+        if ws_rounds >= MAX_REFINEMENT_ROUNDS:
+            excess = np.maximum(box[None, :, 0] - pos, pos - box[None, :, 1]).max(axis=1)
+            i = int(np.argmax(excess))
+            raise PlannerError(
+                f'the planned reference leaves the workspace {_box_text(box)} by '
+                f'{excess[i]:.2f} m at {pos[i].round(2).tolist()} (t = {grid[i]:.1f} s) after '
+                f'{ws_rounds} refinement rounds; add waypoints away from the edge')
+        x = _with_midpoints(x, np.unique(seg[out]))
+        ws_rounds += 1
+        durations, times, coeffs, v_peak, a_peak, scale = _timed_spline(
+            x, v_nom, v_max, a_max, samples_per_segment)
     vel = hocook_knot_velocities(x, durations)
     return HoCookTrajectory(
         waypoints=x, original_waypoints=original, durations_s=durations, times_s=times,
         knot_velocities=vel, coefficients=coeffs, peak_speed_m_s=v_peak,
-        peak_accel_m_s2=a_peak, time_scale=scale, refinement_rounds=rounds)
+        peak_accel_m_s2=a_peak, time_scale=scale, refinement_rounds=rounds,
+        workspace_rounds=ws_rounds, workspace_m=box)
 
 
 @dataclass(frozen=True, eq=False)

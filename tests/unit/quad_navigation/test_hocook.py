@@ -1,5 +1,7 @@
 """Ho-Cook planner: MODEL_SPEC U4, limits after time scaling, refinement, section 7 numbers."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -220,3 +222,38 @@ def test_bad_limits_raise():
         plan_hocook(SQUARE, a_max=0.0)
     with pytest.raises(PlannerError):
         plan_hocook(SQUARE, refine_eps_m=-1.0)
+
+
+def test_workspace_limit_refines_the_square_inside_table2():
+    plain = plan_hocook(SQUARE)
+    assert np.max(np.abs(plain.evaluate(np.linspace(0, plain.duration_s, 4000))[0])) > 6.8
+    tr = plan_hocook(SQUARE, workspace_limit_m=5.25)
+    grid = np.linspace(0.0, tr.duration_s, 20001)
+    pos = tr.evaluate(grid)[0]
+    assert np.max(np.abs(pos)) <= 5.25 + 1e-6
+    assert 1 <= tr.workspace_rounds <= 6 and tr.refinement_rounds == 0
+    np.testing.assert_allclose(tr.workspace_m, [[-5.25, 5.25], [-5.25, 5.25]])
+    # every requested waypoint is still a knot, in order; the added ones are chord midpoints
+    idx = [int(np.argmin(np.linalg.norm(tr.waypoints - w, axis=1))) for w in SQUARE]
+    assert idx == sorted(idx)
+    np.testing.assert_allclose(tr.waypoints[idx], SQUARE, atol=1e-12)
+    assert tr.peak_speed_m_s <= 2.0 + 1e-9 and tr.peak_accel_m_s2 <= 0.5 + 1e-9
+    # a box form: the square plus 0.25 m on every side
+    box = plan_hocook(SQUARE, workspace_limit_m=[[-0.25, 5.25], [-0.25, 5.25]])
+    pb = box.evaluate(np.linspace(0.0, box.duration_s, 20001))[0]
+    assert pb.min() >= -0.25 - 1e-6 and pb.max() <= 5.25 + 1e-6
+    # a plan already inside is left alone
+    inside = plan_hocook(SQUARE, workspace_limit_m=10.0)
+    assert inside.workspace_rounds == 0
+    np.testing.assert_array_equal(inside.coefficients, plain.coefficients)
+
+
+def test_workspace_limit_refuses_with_a_reason():
+    with pytest.raises(PlannerError, match='waypoint 1 .* outside the workspace'):
+        plan_hocook(SQUARE, workspace_limit_m=4.0)
+    # waypoints on the edge: the spline must overshoot a corner, refinement cannot remove it
+    with pytest.raises(PlannerError, match=r'leaves the workspace .* after 6 refinement'):
+        plan_hocook(SQUARE, workspace_limit_m=5.0)
+    for bad in (0.0, -1.0, math.nan, [[0.0, 5.0]], [[1.0, 0.0], [0.0, 1.0]]):
+        with pytest.raises(PlannerError):
+            plan_hocook(SQUARE, workspace_limit_m=bad)
