@@ -32,6 +32,7 @@ __all__ = [
     'TABLE3_R',
     'TABLE3_P',
     'HOLD_S',
+    'FADE_GAIN_RTOL',
     'LqtWeights',
     'LqtAxisPlan',
     'LqtPlan',
@@ -64,6 +65,9 @@ TABLE3_R = (0.0328, 0.0318)
 TABLE3_P = (0.0328, 0.0318)
 #: Hold appended after the reference (section 8.2: >= 8 s) [s].
 HOLD_S = 8.0
+#: Relative deviation of the gains from their steady-state value that marks the start of the
+#: end-of-horizon fade (the terminal weight P is small, so K_k falls to ~0 over the last ~3 s).
+FADE_GAIN_RTOL = 0.05
 #: Relative change below which the backward Riccati recursion is taken as converged; all
 #: earlier gains then equal the converged ones (exactly, up to rounding).
 RICCATI_CONVERGED_RTOL = 1e-15
@@ -136,6 +140,21 @@ class LqtAxisPlan:
         """Number of control steps N."""
         return int(self.gains.shape[0])
 
+    def fade_start_step(self, rtol: float = FADE_GAIN_RTOL) -> int:
+        """First step of the end-of-horizon fade: from it on the gains K_k (and with them the
+        feed-forward K^v_k v_{k+1}, which comes from the same closed-loop sweep) leave the
+        steady-state gain by more than rtol and do not come back.
+
+        The steady state is the infinite-horizon gain of the same weights (solve_discrete_are).
+        Returns the horizon N if the gains never leave the band.
+        """
+        k_ss = steady_state_gain(self.q, self.r, self.ts_s, self.t_u)
+        dev = np.max(np.abs(self.gains / k_ss[None, :] - 1.0), axis=1)
+        inside = np.nonzero(dev <= rtol)[0]
+        if inside.size == 0:
+            return 0
+        return int(inside[-1]) + 1
+
     def control(self, k: int, x_k) -> float:
         """Unclamped u_k = -K_k x_k + K^v_k v_{k+1} [deg]; after the horizon, the last gain."""
         kk = min(max(int(k), 0), self.horizon - 1)
@@ -184,6 +203,10 @@ class LqtPlan:
     def reference(self) -> np.ndarray:
         """(N+1, n_axes) reference including the hold [m]."""
         return np.stack([a.reference for a in self.axes], axis=1)
+
+    def fade_start_step(self, rtol: float = FADE_GAIN_RTOL) -> int:
+        """Earliest fade start over the axes (LqtAxisPlan.fade_start_step)."""
+        return min(a.fade_start_step(rtol) for a in self.axes)
 
     def step_index(self, t_s: float) -> int:
         """Control index for mission time t_s (k = round(t / T_s), clamped)."""

@@ -6,6 +6,18 @@ for LQT, the constant-speed polyline for LQT*) and precomputes the LQT; MissionT
 the clamped attitude references at mission time t; PositionWaypointStepper is the E2 "POS"
 variant (next waypoint when |e| < 0.1 m and |v| < 0.2 m/s).
 
+Two options close gaps of the bare LQT (both off by default, so existing callers keep their
+behaviour):
+
+- ``workspace_limit_m`` (Table 2, "max position 5.25 m"): the planned reference must stay in
+  the workspace; the planner refines where the spline bulges out and refuses the mission
+  (PlannerError, a ValueError, with the reason) if it cannot.
+- ``handover=True``: the terminal weight P is small, so the LQT gains and feed-forward fade
+  to zero over the last ~3 s of the horizon and a vehicle that needs a steady tilt (rotor
+  imbalance) drifts off the final waypoint. With the option the tracker reports ``done`` at
+  the start of that fade (LqtPlan.fade_start_step, inside the hold), so the executive hands
+  over to position hold at the final waypoint while the LQT is still at full gain.
+
 Angles in rad except the LQT output u (deg). Pure numpy; never imports ROS.
 """
 
@@ -18,8 +30,10 @@ from typing import Optional, Tuple, Union
 
 import numpy as np
 
-from .hocook import HoCookTrajectory, PolylineReference, plan_hocook, straight_line_reference
-from .lqt import HOLD_S, TABLE3_P, TABLE3_Q, TABLE3_R, TILT_LIMIT_DEG, TS_S, LqtPlan, plan_lqt
+from .hocook import (HoCookTrajectory, PlannerError, PolylineReference, plan_hocook,
+                     straight_line_reference, workspace_bounds)
+from .lqt import (FADE_GAIN_RTOL, HOLD_S, TABLE3_P, TABLE3_Q, TABLE3_R, TILT_LIMIT_DEG, TS_S,
+                  LqtPlan, plan_lqt)
 
 __all__ = [
     'MissionVariant',
@@ -50,6 +64,11 @@ class MissionPlan:
         reference_xy: (M, 2) sampled reference [m] (before the hold).
         lqt: the precomputed LqtPlan (reference + hold).
         waypoints: (m, 2) waypoints as requested (after duplicate removal).
+        handover_step: LQT step at which the tracker reports done and hands over to position
+            hold (the start of the gain fade, never before the end of the reference), or
+            None: done at the end of the horizon.
+        workspace_m: (2, 2) workspace box [[x_min, x_max], [y_min, y_max]] [m] the reference
+            was checked against, or None.
     """
 
     variant: MissionVariant
@@ -58,6 +77,13 @@ class MissionPlan:
     reference_xy: np.ndarray
     lqt: LqtPlan
     waypoints: np.ndarray
+    handover_step: Optional[int] = None
+    workspace_m: Optional[np.ndarray] = None
+
+    @property
+    def handover_s(self) -> Optional[float]:
+        """Mission time of the handover [s] (None without handover)."""
+        return None if self.handover_step is None else self.handover_step * self.lqt.ts_s
 
     @property
     def reference_duration_s(self) -> float:
@@ -82,7 +108,8 @@ def prepare_mission(waypoints_xy, variant: MissionVariant = MissionVariant.LQT,
                     v_nom: float = 1.0, v_max: float = 2.0, a_max: float = 0.5,
                     refine_eps_m: Optional[float] = None, line_speed_m_s: float = 2.0,
                     q=TABLE3_Q, r=TABLE3_R, p=TABLE3_P, ts_s: float = TS_S,
-                    hold_s: float = HOLD_S) -> MissionPlan:
+                    hold_s: float = HOLD_S, workspace_limit_m=None, handover: bool = False,
+                    handover_gain_rtol: float = FADE_GAIN_RTOL) -> MissionPlan:
     """Plan and precompute a planar mission.
 
     Args:
@@ -94,9 +121,19 @@ def prepare_mission(waypoints_xy, variant: MissionVariant = MissionVariant.LQT,
         q, r, p: LQT weights per axis (default Table 3).
         ts_s: LQT sample time [s].
         hold_s: hold after the reference [s].
+        workspace_limit_m: None, a scalar L (|x|, |y| <= L: Table 2's 5.25 m) or a (2, 2)
+            box [m]. The waypoints and the whole reference must lie inside it (the Ho-Cook
+            plan is refined where it bulges out; see plan_hocook).
+        handover: report done at the start of the end-of-horizon gain fade (inside the
+            hold) instead of at the end of the horizon.
+        handover_gain_rtol: the relative gain deviation that marks the fade start.
 
     Returns:
         MissionPlan.
+
+    Raises:
+        PlannerError (a ValueError): bad waypoints, or the reference cannot be kept in the
+            workspace (the message says where it leaves it).
     """
     wp = np.asarray(waypoints_xy, dtype=float)
     if wp.ndim != 2 or wp.shape[1] != 2:
@@ -104,15 +141,30 @@ def prepare_mission(waypoints_xy, variant: MissionVariant = MissionVariant.LQT,
     traj: Union[HoCookTrajectory, PolylineReference]
     if variant is MissionVariant.LQT:
         traj = plan_hocook(wp, v_nom=v_nom, v_max=v_max, a_max=a_max,
-                           refine_eps_m=refine_eps_m)
+                           refine_eps_m=refine_eps_m, workspace_limit_m=workspace_limit_m)
         original = traj.original_waypoints
     else:
         traj = straight_line_reference(wp, speed_m_s=line_speed_m_s)
         original = traj.waypoints
     t, pos, _, _ = traj.sample(ts_s)
+    box = None
+    if workspace_limit_m is not None:
+        box = workspace_bounds(workspace_limit_m, 2)
+        # the polyline of LQT* stays inside a box that holds its vertices; the sampled spline
+        # is checked again (the planner checks a dense grid, the LQT sees these samples)
+        tol = 1e-6
+        out = np.any((pos < box[None, :, 0] - tol) | (pos > box[None, :, 1] + tol), axis=1)
+        if np.any(out):
+            i = int(np.argmax(out))
+            raise PlannerError(f'reference sample {i} {pos[i].round(3).tolist()} is outside '
+                               f'the workspace {box.tolist()} m')
     lqt = plan_lqt(pos, q=q, r=r, p=p, ts_s=ts_s, hold_s=hold_s)
+    handover_step = None
+    if handover:
+        handover_step = max(lqt.fade_start_step(handover_gain_rtol), lqt.n_reference)
+        handover_step = min(handover_step, lqt.horizon)
     return MissionPlan(variant=variant, trajectory=traj, t_s=t, reference_xy=pos, lqt=lqt,
-                       waypoints=original)
+                       waypoints=original, handover_step=handover_step, workspace_m=box)
 
 
 def lqt_to_attitude(u_xy_deg, yaw_rad: float,
@@ -139,7 +191,9 @@ class MissionCommand:
         saturated: the LQT output hit the clamp this step.
         step: LQT step index used.
         reference_xy: (x, y) reference at this step [m].
-        done: the horizon (reference + hold) is over.
+        done: the tracker is finished: the horizon (reference + hold) is over, or, with a
+            handover plan (MissionPlan.handover_step), the gain fade starts; the executive
+            then holds position at reference_xy (the final waypoint).
     """
 
     roll_ref_rad: float
@@ -184,11 +238,12 @@ class MissionTracker:
         self.steps += 1
         self.saturated_steps += int(c.saturated)
         ref = plan.reference[k]
+        end = plan.horizon if self.mission.handover_step is None else self.mission.handover_step
         return MissionCommand(roll_ref_rad=roll, pitch_ref_rad=pitch,
                               u_deg=(float(c.u_deg[0]), float(c.u_deg[1])),
                               saturated=c.saturated, step=k,
                               reference_xy=(float(ref[0]), float(ref[1])),
-                              done=k_raw >= plan.horizon)
+                              done=k_raw >= end)
 
 
 class PositionWaypointStepper:
