@@ -15,6 +15,12 @@ Transitions (thresholds in :class:`HeightGains`):
   hover_dwell_s.
 - HOVER -> SETTLE when |e| > hover_exit_err_m (hysteresis 0.05 / 0.15 m).
 
+CHANGE law option (``change_law``): the default, :attr:`ChangeLaw.SPEED_FEEDBACK`, is the law
+above (MODEL_SPEC 6.4-6.5: the -K_dc zdot term caps the climb rate, so the motors leave the
+limit within a fraction of a second). :attr:`ChangeLaw.PURE_P` is the paper's high-gain
+saturating P alone, ``u_H + I + sat(K_p1 e)``: the rotors stay at the limit (bang-bang) until
+|e| < sat / K_p1. It exists to compare the two (paper Fig. 9); nothing selects it by default.
+
 Output unit: the law is evaluated in volts per rotor (the unit of the ITAE design), clamped to
 [0, U_max], and converted to a collective thrust in newtons through the static characteristic,
 ``F = 4 T(u_z)`` (optionally divided by cos(phi) cos(theta), tilt compensation), because the
@@ -28,6 +34,13 @@ import math
 from typing import List, Optional, Tuple
 
 from quad_control.core.mixer import StaticCharacteristic
+
+
+class ChangeLaw(str, enum.Enum):
+    """The CHANGE-state law: the project's (with vertical-speed feedback) or the paper's."""
+
+    SPEED_FEEDBACK = 'speed_feedback'   # u_H + I + sat(K_p1 e) - K_dc zdot (MODEL_SPEC 6.5)
+    PURE_P = 'pure_p'                   # u_H + I + sat(K_p1 e) (paper section 4.2, Fig. 9)
 
 
 class HeightState(str, enum.Enum):
@@ -85,6 +98,7 @@ class HeightAutomaton:
         characteristic: static characteristic for the V -> N conversion.
         rate_hz: call rate (integrator step dt = 1 / rate_hz).
         tilt_compensation: divide the thrust by cos(phi) cos(theta) (bounded at 0.5) [PROP].
+        change_law: :class:`ChangeLaw` of the CHANGE state (default SPEED_FEEDBACK).
 
     Attributes:
         state: current :class:`HeightState` (``state.value`` is the topic string).
@@ -93,8 +107,10 @@ class HeightAutomaton:
     """
 
     def __init__(self, gains: HeightGains, characteristic: StaticCharacteristic,
-                 rate_hz: float = 100.0, tilt_compensation: bool = True) -> None:
+                 rate_hz: float = 100.0, tilt_compensation: bool = True,
+                 change_law: ChangeLaw = ChangeLaw.SPEED_FEEDBACK) -> None:
         self.gains = gains
+        self.change_law = ChangeLaw(change_law)
         self.characteristic = characteristic
         self.dt_s = 1.0 / rate_hz
         self.tilt_compensation = tilt_compensation
@@ -160,7 +176,9 @@ class HeightAutomaton:
                 p = g.change_sat_v
             elif p < -g.change_sat_v:
                 p = -g.change_sat_v
-            u = g.hover_voltage_v + i_v + p - g.k_dc_v_per_m_s * vz_m_s
+            u = g.hover_voltage_v + i_v + p
+            if self.change_law is ChangeLaw.SPEED_FEEDBACK:
+                u -= g.k_dc_v_per_m_s * vz_m_s
         elif st is HeightState.SETTLE:
             u = g.hover_voltage_v + i_v + g.k_p2_v_per_m * e - g.k_d_v_per_m_s * vz_m_s
             i_new = i_v + g.k_i2_v_per_m_s * e * self.dt_s

@@ -161,3 +161,30 @@ def test_rotate_world_command_inverts_small_angle_dynamics(yaw):
     assert s * theta - c * phi == pytest.approx(ay)
     assert not sat
     assert rotate_world_command(1.0, 0.0, yaw)[2]
+
+
+def test_height_change_law_pure_p_drops_only_the_speed_feedback(os4, os4_design):
+    """ChangeLaw.PURE_P (the paper's saturating P) = the default CHANGE law without -K_dc zdot;
+    the other states are unchanged."""
+    from quad_control.core.height import ChangeLaw
+    ch = Mixer(os4).characteristic
+    g = os4_design.height
+    ours = HeightAutomaton(g, ch, tilt_compensation=False)
+    paper = HeightAutomaton(g, ch, tilt_compensation=False, change_law=ChangeLaw.PURE_P)
+    assert ours.change_law is ChangeLaw.SPEED_FEEDBACK
+    # climbing at 1.5 m/s with 0.5 m to go: CHANGE in both
+    a = ours.update(0.0, 5.5, 5.0, 1.5)
+    b = paper.update(0.0, 5.5, 5.0, 1.5)
+    assert a.state is b.state is HeightState.CHANGE
+    sat_p = min(g.k_p1_v_per_m * 0.5, g.change_sat_v)
+    assert b.voltage_v == pytest.approx(min(g.hover_voltage_v + sat_p, g.u_max_v), abs=1e-12)
+    assert a.voltage_v == pytest.approx(g.hover_voltage_v + sat_p - g.k_dc_v_per_m_s * 1.5,
+                                        abs=1e-12)
+    assert b.voltage_v - a.voltage_v > 4.0       # the speed feedback takes the motors off
+    # SETTLE is the same law in both
+    a = ours.update(0.01, 5.5, 5.3, 1.0)
+    b = paper.update(0.01, 5.5, 5.3, 1.0)
+    assert a.state is b.state is HeightState.SETTLE
+    assert a.voltage_v == pytest.approx(b.voltage_v, abs=1e-12)
+    with pytest.raises(ValueError):
+        HeightAutomaton(g, ch, change_law='bang')
