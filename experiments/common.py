@@ -1,8 +1,11 @@
-"""Shared pieces of the paper's experiments (E1-E4): set-up, metrics, checks, output files.
+"""Shared pieces of the paper's experiments: set-up, metrics, checks, figures, output files.
 
-Every experiment module has ``run(...) -> ExperimentResult`` (pure computation, used by the
-tests) and ``main()`` (writes ``experiments/out/<name>/`` : PNG figures, ``metrics.md``,
-``metrics.json``; prints the table; exit status 1 if an acceptance check fails).
+Every experiment or table module has ``run(...) -> ExperimentResult`` (pure computation, used by
+the tests), ``figures(res)`` (matplotlib figures, name -> Figure) and ``main()`` (writes
+``experiments/out/<name>/``: PNG figures, ``metrics.md``, ``metrics.json``; prints the table;
+exit status 1 if an acceptance check fails). A figure-only module (``figNN_*``) has
+``figures(res=None)`` and ``main()``. ``python -m experiments all`` runs every module and writes
+the generated tables into docs/experiments.md (see :func:`update_docs`).
 """
 from __future__ import annotations
 
@@ -12,7 +15,9 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Any, Dict, List, Sequence
+import re
+import sys
+from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
@@ -20,6 +25,7 @@ os.environ.setdefault('NUMBA_CACHE_DIR', str(Path(__file__).resolve().parents[1]
                                              / 'numba_cache'))
 
 OUT_DIR = Path(__file__).resolve().parent / 'out'
+DOCS_PATH = Path(__file__).resolve().parents[1] / 'docs' / 'experiments.md'
 DEG = math.pi / 180.0
 TILT_LIMIT_DEG = 8.0
 SQUARE = np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 5.0], [0.0, 5.0]])
@@ -54,6 +60,7 @@ class ExperimentResult:
     checks: List[Check]
     data: Dict[str, Any] = field(default_factory=dict)
     notes: List[str] = field(default_factory=list)
+    tables: List[Any] = field(default_factory=list)   # further (title, columns, rows)
 
     @property
     def passed(self) -> bool:
@@ -63,11 +70,22 @@ class ExperimentResult:
         return [c for c in self.checks if not c.passed]
 
 
+#: Values smaller than this are printed as "< 1e-05": they are round-off (a y excursion of a
+#: pure x manoeuvre), and printing them would tie the generated docs to the floating-point
+#: details of one machine.
+ROUND_OFF = 1e-5
+
+
 def fmt(v: Any) -> str:
-    if isinstance(v, float):
+    if isinstance(v, (float, np.floating)):
+        v = float(v)
         if not math.isfinite(v):
             return str(v)
+        if v != 0.0 and abs(v) < ROUND_OFF:
+            return f'< {ROUND_OFF:.0e}'
         return f'{v:.3g}' if abs(v) < 1e-2 and v != 0.0 else f'{v:.2f}'
+    if isinstance(v, (np.bool_, bool)):
+        return str(bool(v))
     return str(v)
 
 
@@ -75,12 +93,21 @@ def _cell(v: Any) -> str:
     return fmt(v).replace('|', '\\|')
 
 
-def markdown(res: ExperimentResult) -> str:
-    lines = [f'### {res.name}', '', '| ' + ' | '.join(res.columns) + ' |',
-             '|' + '---|' * len(res.columns)]
-    for r in res.rows:
+def _table(columns, rows) -> List[str]:
+    lines = ['| ' + ' | '.join(columns) + ' |', '|' + '---|' * len(columns)]
+    for r in rows:
         lines.append('| ' + ' | '.join(_cell(v) for v in r) + ' |')
-    lines += ['', '| check | criterion | measured | result |', '|---|---|---|---|']
+    return lines
+
+
+def markdown(res: ExperimentResult) -> str:
+    lines = [f'### {res.name}', ''] + _table(res.columns, res.rows)
+    for title, columns, rows in res.tables:
+        lines += ['', f'{title}', ''] + _table(columns, rows)
+    if not res.checks:
+        lines += ['', '(no acceptance checks: a report)']
+    else:
+        lines += ['', '| check | criterion | measured | result |', '|---|---|---|---|']
     for c in res.checks:
         lines.append(f'| {_cell(c.name)} | {_cell(c.criterion)} | {_cell(c.measured)} | '
                      f'{"PASS" if c.passed else "**FAIL**"} |')
@@ -100,19 +127,29 @@ def _jsonable(v: Any) -> Any:
     return v
 
 
+def save_figures(name: str, figures: Dict[str, Any]) -> Path:
+    """Write the figures as experiments/out/<name>/<figure>.png and close them."""
+    import matplotlib.pyplot as plt
+    out = OUT_DIR / name
+    out.mkdir(parents=True, exist_ok=True)
+    for fname, fig in figures.items():
+        fig.savefig(out / f'{fname}.png', dpi=110, bbox_inches='tight')
+        plt.close(fig)
+    return out
+
+
 def write_outputs(res: ExperimentResult, figures: Dict[str, Any]) -> int:
     """Write figures (name -> matplotlib Figure), metrics.md/json; print; return exit code."""
-    out = OUT_DIR / res.name
-    out.mkdir(parents=True, exist_ok=True)
-    for name, fig in figures.items():
-        fig.savefig(out / f'{name}.png', dpi=110)
+    out = save_figures(res.name, figures)
     md = markdown(res)
     (out / 'metrics.md').write_text(md)
     js = {'name': res.name, 'columns': res.columns,
           'rows': [[_jsonable(v) for v in r] for r in res.rows],
+          'tables': [{'title': t, 'columns': c, 'rows': [[_jsonable(v) for v in r] for r in rr]}
+                     for t, c, rr in res.tables],
           'checks': [{'name': c.name, 'criterion': c.criterion, 'measured': c.measured,
-                      'passed': c.passed} for c in res.checks],
-          'notes': res.notes, 'passed': res.passed}
+                      'passed': bool(c.passed)} for c in res.checks],
+          'notes': res.notes, 'passed': bool(res.passed)}
     (out / 'metrics.json').write_text(json.dumps(js, indent=2))
     print(md)
     print(f'figures and tables in {out}')
@@ -127,6 +164,97 @@ def figure(nrows: int = 1, ncols: int = 1, **kw):
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     return plt.subplots(nrows, ncols, **kw)
+
+
+def figure3d(ncols: int = 1, figsize=(10, 8)):
+    """A figure with ncols 3D axes side by side."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig = plt.figure(figsize=figsize)
+    axs = [fig.add_subplot(1, ncols, i + 1, projection='3d') for i in range(ncols)]
+    return fig, axs
+
+
+def legend_outside(ax, **kw) -> None:
+    """Legend to the right of the axes, so it never covers data."""
+    kw.setdefault('fontsize', 8)
+    ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
+
+
+def finish(fig, title: str) -> None:
+    """Title naming the paper's figure, and a layout that keeps outside legends on the page."""
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+
+
+# ------------------------------------------------------------------ progress
+def progress_bar(total: float, desc: str, unit: str = 's'):
+    """A tqdm bar on stderr (hidden when stderr is not a terminal, e.g. under pytest)."""
+    from tqdm import tqdm
+    return tqdm(total=round(total, 2), desc=desc, unit=unit, leave=False, disable=None,
+                file=sys.stderr, bar_format='{l_bar}{bar}| {n:.0f}/{total:.0f} sim-s '
+                '[{elapsed}<{remaining}]')
+
+
+def run_mission(m, t_end_s: float, desc: str, chunk_s: float = 1.0) -> None:
+    """Advance a MissionRunner to t_end_s in chunks with a progress bar (same result as one
+    run_until: the runner steps whole 10 ms navigation ticks either way)."""
+    t_start = m.t_s
+    with progress_bar(max(t_end_s - t_start, 0.0), desc) as bar:
+        while m.t_s < t_end_s - 1e-9:
+            m.run_until(min(m.t_s + chunk_s, t_end_s))
+            bar.update(round(m.t_s - t_start, 2) - bar.n)
+
+
+def electrical_energy_j(blog) -> np.ndarray:
+    """(N,) electrical energy drawn by the four motors since the start [J] (plant counter)."""
+    return np.sum(blog.state[:, 17:21], axis=1)
+
+
+# ------------------------------------------------------------------ generated docs
+def _block_marks(name: str):
+    return (f'<!-- BEGIN GENERATED {name}: `python -m experiments all` writes this block -->',
+            f'<!-- END GENERATED {name} -->')
+
+
+def docs_fragment(res: ExperimentResult) -> str:
+    """The markdown that docs/experiments.md holds for this result (between the marks)."""
+    return markdown(res)
+
+
+def read_docs_block(name: str, path: Path = DOCS_PATH) -> Optional[str]:
+    """The generated block `name` of docs/experiments.md (None if the marks are missing)."""
+    begin, end = _block_marks(name)
+    text = path.read_text()
+    m = re.search(re.escape(begin) + r'\n(.*?)' + re.escape(end), text, re.S)
+    return None if m is None else m.group(1)
+
+
+def update_docs(results: Sequence[ExperimentResult], path: Path = DOCS_PATH) -> List[str]:
+    """Rewrite the generated blocks of docs/experiments.md from these results.
+
+    Returns:
+        names of the blocks whose content changed.
+
+    Raises:
+        KeyError: a result has no block (the marks must be placed in the docs by hand once).
+    """
+    text = path.read_text()
+    changed = []
+    for res in results:
+        begin, end = _block_marks(res.name)
+        pat = re.compile(re.escape(begin) + r'\n(.*?)' + re.escape(end), re.S)
+        m = pat.search(text)
+        if m is None:
+            raise KeyError(f'{path} has no generated block for {res.name}: add the lines\n'
+                           f'{begin}\n{end}')
+        new = docs_fragment(res)
+        if m.group(1) != new:
+            changed.append(res.name)
+            text = text[:m.start(1)] + new + text[m.end(1):]
+    path.write_text(text)
+    return changed
 
 
 # ------------------------------------------------------------------ metrics

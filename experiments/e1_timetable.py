@@ -8,8 +8,10 @@
     150 s end
 
 Every goal goes through the executive's position sequencer (z -> xy -> yaw, MODEL_SPEC 6.8).
+The paper's figures of this flight are drawn by fig07_third_leg_3d.py, fig08_timetable_3d.py,
+fig09_altitude_leg.py and flip_loop.py from the same cached flight.
 
-Run:  .venv/bin/python experiments/e1_timetable.py
+Run:  .venv/bin/python -m experiments e1_timetable
 """
 from __future__ import annotations
 
@@ -23,8 +25,9 @@ import numpy as np
 
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from experiments.common import (Check, ExperimentResult, figure, loop_metrics, os4,  # noqa
-                                settle_time, window, write_outputs)
+from experiments.common import (Check, ExperimentResult, figure, legend_outside,  # noqa
+                                loop_metrics, os4, run_mission, settle_time, window,
+                                write_outputs, finish)
 
 LEGS = [(0.0, (0.0, 0.0, 5.0, 0.0)), (45.0, (0.0, 5.0, 5.0, math.pi / 2)),
         (70.0, (5.0, 0.0, 5.5, math.pi / 3)), (105.0, (0.0, 0.0, 5.0, 0.0))]
@@ -38,13 +41,28 @@ def _wrap(a):
 
 
 @functools.lru_cache(maxsize=None)
-def flight():
+def flight(change_law: str = 'speed_feedback', t_end_s: float = T_END_S):
+    """The Table 1 flight (cached per process).
+
+    Args:
+        change_law: the height automaton's CHANGE law (quad_control.core.height.ChangeLaw
+            value): 'speed_feedback' (the project's, MODEL_SPEC 6.5) or 'pure_p' (the paper's
+            saturating P, for the Fig. 9 comparison).
+        t_end_s: end of the run [s] (the flip at 130 s needs the full 150 s).
+    """
+    from quad_control.core.height import ChangeLaw, HeightAutomaton
     from quad_navigation.core import batch_mission as bm
     params, design = os4()
     tt = [bm.goal(t, *ref) for t, ref in LEGS] + [bm.flip(T_FLIP_S)]
     m = bm.MissionRunner(params, tt, design=design, initial_position_m=(0.0, 0.0, 1.0),
                          initial_yaw_rad=0.0, log_rate_hz=500.0)
-    m.run_until(T_END_S)
+    law = ChangeLaw(change_law)
+    if law is not ChangeLaw.SPEED_FEEDBACK:
+        r = m.runner
+        h = r.height
+        r.height = HeightAutomaton(h.gains, h.characteristic, rate_hz=1.0 / h.dt_s,
+                                   tilt_compensation=h.tilt_compensation, change_law=law)
+    run_mission(m, t_end_s, f'E1 Table 1 timetable ({law.value})')
     return m
 
 
@@ -199,11 +217,10 @@ def run() -> ExperimentResult:
 
 
 def figures(res: ExperimentResult):
+    """Overview of the whole timetable (the paper's figures are the figNN scripts)."""
     m = flight()
     b = m.runner.log()
-    n = m.log()
-    figs = {}
-    fig, axs = figure(5, 1, figsize=(9, 12), sharex=True)
+    fig, axs = figure(5, 1, figsize=(11, 12), sharex=True)
     t = b.t_s
     for i, lab in enumerate(('x', 'y', 'z')):
         axs[i].plot(t, b.position_m[:, i], label=lab)
@@ -212,39 +229,19 @@ def figures(res: ExperimentResult):
     axs[3].plot(t, np.degrees(b.euler_rad[:, 2]), label='yaw')
     axs[3].plot(t, np.degrees(b.position_ref[:, 3]), 'k--', lw=0.8, label='yaw ref')
     axs[3].set_ylabel('yaw [deg]')
-    axs[4].plot(t, b.height_state, label='height state (1 CHANGE, 2 SETTLE, 3 HOVER, -1 off)')
+    axs[4].step(t, b.height_state, where='post', label='height automaton')
+    axs[4].set_yticks([-1, 1, 2, 3], ['off', 'CHANGE', 'SETTLE', 'HOVER'])
     axs[4].set_ylabel('height state')
     for ax in axs:
         ax.grid(True)
-        ax.legend(fontsize=8, loc='upper right')
+        legend_outside(ax)
+        for t0, _ in LEGS:
+            ax.axvline(t0, color='0.6', lw=0.6, ls=':')
+        ax.axvline(T_FLIP_S, color='C3', lw=0.6, ls=':')
     axs[-1].set_xlabel('t [s]')
-    axs[0].set_title('E1: Table 1 timetable (cf. paper figs. 8, 9)')
-    figs['fig_e1_timetable'] = fig
-    fig, ax = figure(figsize=(6, 6))
-    ax.plot(b.position_m[:, 0], b.position_m[:, 1])
-    ax.set_aspect('equal')
-    ax.grid(True)
-    ax.set_xlabel('x [m]')
-    ax.set_ylabel('y [m]')
-    ax.set_title('E1: xy path')
-    figs['fig_e1_xy'] = fig
-    fig, axs = figure(3, 1, figsize=(8, 8), sharex=True)
-    j = (t > T_FLIP_S - 1) & (t < T_FLIP_S + 12)
-    axs[0].plot(t[j], b.position_m[j, 0], label='x')
-    axs[0].plot(t[j], b.position_m[j, 2], label='z')
-    axs[0].legend()
-    axs[1].plot(t[j], b.state[j, 11], label='omega_y')
-    axs[1].plot(t[j], np.degrees(b.euler_rad[j, 1]) / 10, label='pitch / 10 [deg]')
-    axs[1].legend()
-    axs[2].plot(t[j], b.voltages_v[j])
-    axs[2].set_ylabel('u_1..u_4 [V]')
-    for ax in axs:
-        ax.grid(True)
-    axs[-1].set_xlabel('t [s]')
-    axs[0].set_title('E1: flip at 130 s')
-    figs['fig_e1_flip'] = fig
-    del n
-    return figs
+    finish(fig, 'E1: the Table 1 timetable, all states (goals at 0/45/70/105 s dotted, '
+           'flip at 130 s red)')
+    return {'fig_e1_timetable': fig}
 
 
 def main() -> int:

@@ -5,7 +5,13 @@ k_1 = k_2 = 1 + delta (front pair: a constant pitch torque -> disturbs x, not y)
 control case, k_2 = k_3 = 1 + delta (right pair: roll torque -> disturbs y, not x). The mixer
 does not compensate (BatchRunner mixer_rotor_scale=None), as in the paper.
 
-Run:  .venv/bin/python experiments/e3_imbalance.py
+The LQT hands over to position hold at the start of its end-of-horizon gain fade
+(prepare_mission(handover=True)), and the flight goes on for POSITION_HOLD_S after the end of
+the horizon. Two offsets are measured: the plateau (mean over the last second before the
+handover, the LQT's steady offset against the constant torque) and the end value (the last
+sample, after position hold). The paper's figure is drawn by fig15_imbalance.py.
+
+Run:  .venv/bin/python -m experiments e3_imbalance
 """
 from __future__ import annotations
 
@@ -19,9 +25,11 @@ import numpy as np
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from experiments.common import (  # noqa: E402
-    SQUARE, Check, ExperimentResult, figure, saturated_fraction, tilt_cmd_deg, window,
-    write_outputs)
+    SQUARE, Check, ExperimentResult, saturated_fraction, tilt_cmd_deg, window, write_outputs)
 from experiments.e2_search_pattern import fly  # noqa: E402
+
+POSITION_HOLD_S = 5.0    # flown after the end of the LQT horizon
+PLATEAU_S = 1.0          # the plateau is the mean offset over this long before the handover
 
 CASES = {  # name -> (k1, k2, k3, k4)
     'nominal': (1.0, 1.0, 1.0, 1.0),
@@ -31,6 +39,7 @@ CASES = {  # name -> (k1, k2, k3, k4)
     'k2=k3=1.05': (1.0, 1.05, 1.05, 1.0),
     'k2=k3=0.95': (1.0, 0.95, 0.95, 1.0),
 }
+SPEC_FINAL_5PCT = {'k1=k2=1.05': -0.91, 'k1=k2=0.95': 0.99}
 REFERENCE = {  # MODEL_SPEC 9.4: (x RMS, y RMS, final x offset / y final)
     'nominal': (0.147, 0.084, '0.00'),
     'k1=k2=1.05': (0.675, 0.084, '-0.91'),
@@ -42,32 +51,50 @@ REFERENCE = {  # MODEL_SPEC 9.4: (x RMS, y RMS, final x offset / y final)
 
 
 def case_metrics(m, t0: float, t1: float) -> Dict[str, float]:
+    """Metrics of one case: tracking RMS over the LQT part (mission start to handover), the
+    plateau before the handover, the end value after position hold, saturation."""
     b = m.runner.log()
-    j = window(b.t_s, t0, t1)
-    plan = m.missions[0][1].lqt
-    ref = plan.reference
-    k = np.clip(np.round((b.t_s[j] - t0) / plan.ts_s).astype(int), 0, ref.shape[0] - 1)
-    r = ref[k]
-    p = b.position_m[j, :2]
-    e = p - r
+    plan = m.missions[0][1]
+    t_h = t0 + plan.handover_s
+    j = window(b.t_s, t0, t_h)
+    ref = plan.lqt.reference
+    k = np.clip(np.round((b.t_s[j] - t0) / plan.lqt.ts_s).astype(int), 0, ref.shape[0] - 1)
+    p = b.position_m[:, :2]
+    e = p[j] - ref[k]
+    u = tilt_cmd_deg(b)
+    # yaw 0 throughout: u_x = pitch_ref, u_y = -roll_ref
+    u_x = u[:, 1]
+    jp = window(b.t_s, t_h - PLATEAU_S, t_h - 1e-6)
+    jh = b.t_s >= t_h
+    final = SQUARE[-1]
     return {'x_rms': float(np.sqrt(np.mean(e[:, 0] ** 2))),
             'y_rms': float(np.sqrt(np.mean(e[:, 1] ** 2))),
-            'x_final': float(p[-1, 0] - SQUARE[-1, 0]), 'y_final': float(p[-1, 1]),
-            'sat_pct': 100.0 * float(np.mean(saturated_fraction(tilt_cmd_deg(b)[j])))}
+            'x_plateau': float(np.mean(p[jp, 0] - final[0])),
+            'y_plateau': float(np.mean(p[jp, 1])),
+            'u_x_plateau_deg': float(np.mean(u_x[jp])),
+            'x_end': float(p[-1, 0] - final[0]), 'y_end': float(p[-1, 1]),
+            'x_excursion_after': float(np.max(np.abs(p[jh, 0] - final[0]))),
+            'u_max_after_deg': float(np.max(np.abs(u[jh]))),
+            'sat_pct': 100.0 * float(np.mean(saturated_fraction(u[j]))),
+            't_handover': float(t_h - t0), 't_end': float(b.t_s[-1] - t0)}
 
 
 @functools.lru_cache(maxsize=None)
 def flights():
-    return {name: fly('LQT+plan', rotor_scale=k) for name, k in CASES.items()}
+    return {name: fly('LQT+plan', rotor_scale=k, extra_s=POSITION_HOLD_S)
+            for name, k in CASES.items()}
 
 
 def run() -> ExperimentResult:
     fl = flights()
     mets = {n: case_metrics(*fl[n]) for n in CASES}
-    cols = ['case', 'x RMS vs plan [m]', 'y RMS vs plan [m]', 'final x offset [m]',
-            'final y [m]', 'saturated [%]', 'spec x RMS', 'spec y RMS', 'spec final']
-    rows = [[n, mets[n]['x_rms'], mets[n]['y_rms'], mets[n]['x_final'], mets[n]['y_final'],
-             mets[n]['sat_pct']] + list(REFERENCE[n]) for n in CASES]
+    cols = ['case', 'x RMS vs plan [m]', 'y RMS vs plan [m]', 'x plateau [m]',
+            'u_x plateau [deg]', 'x end [m]', 'y plateau [m]', 'y end [m]', 'saturated [%]',
+            'max |u| after handover [deg]', 'spec x RMS', 'spec y RMS', 'spec final']
+    rows = [[n, mets[n]['x_rms'], mets[n]['y_rms'], mets[n]['x_plateau'],
+             mets[n]['u_x_plateau_deg'], mets[n]['x_end'], mets[n]['y_plateau'],
+             mets[n]['y_end'], mets[n]['sat_pct'], mets[n]['u_max_after_deg']]
+            + list(REFERENCE[n]) for n in CASES]
     nom = mets['nominal']
 
     def rel(a: float, b: float) -> float:
@@ -94,50 +121,40 @@ def run() -> ExperimentResult:
         checks.append(Check(f'{n}: mirrors (y disturbed)', 'y RMS grows >= 3x',
                             f'{mets[n]["y_rms"] / nom["y_rms"]:.1f}x',
                             mets[n]['y_rms'] >= 3.0 * nom['y_rms']))
-    notes = ['RMS over the whole LQT horizon (reference + 8 s hold) against the LQT reference '
-             '(the Ho-Cook plan, then the hold at (0, 5)).',
-             'Final offset: position at the end of the horizon minus the last waypoint (0, 5).']
+    for n in ('k1=k2=1.05', 'k1=k2=0.95'):
+        c = mets[n]
+        checks.append(Check(f'{n}: held after handover', 'position hold after the LQT '
+                            'handover: no drift (the offset never exceeds the plateau by more '
+                            'than 0.05 m) and no command at the 8 deg clamp',
+                            f'plateau {c["x_plateau"]:+.3f} m, max |x| after '
+                            f'{c["x_excursion_after"]:.3f} m, end {c["x_end"]:+.3f} m, '
+                            f'max |u| {c["u_max_after_deg"]:.2f} deg',
+                            c['x_excursion_after'] <= abs(c['x_plateau']) + 0.05
+                            and c['u_max_after_deg'] < 8.0 - 1e-6))
+    p5, m5 = mets['k1=k2=1.05'], mets['k1=k2=0.95']
+    r5 = p5['x_plateau'] / SPEC_FINAL_5PCT['k1=k2=1.05']
+    r95 = m5['x_plateau'] / SPEC_FINAL_5PCT['k1=k2=0.95']
+    big = mets['k1=k2=1.10']
+    notes = ['RMS from the mission start to the handover against the LQT reference (the '
+             'Ho-Cook plan, then the hold at (0, 5)).',
+             f'Plateau: mean offset from (0, 5) over the {PLATEAU_S:g} s before the handover '
+             f'({nom["t_handover"]:.2f} s after the start); end: the last sample, '
+             f'{POSITION_HOLD_S:g} s after the end of the horizon, in position hold.',
+             f'Sensitivity: at |delta| = 5 % the plateau is {p5["x_plateau"]:+.2f} / '
+             f'{m5["x_plateau"]:+.2f} m against the spec\'s final offsets -0.91 / +0.99 m, '
+             f'i.e. {r5:.2f}x / {r95:.2f}x the reference. The LQT holds it with a steady '
+             f'u_x of {p5["u_x_plateau_deg"]:+.2f} / {m5["u_x_plateau_deg"]:+.2f} deg.',
+             f'At +10 % the steady tilt needed (about twice the 5 % value) is at the 8 deg '
+             f'clamp: {big["sat_pct"]:.0f} % of the LQT part is saturated and x runs to '
+             f'{big["x_plateau"]:+.2f} m before the handover (end {big["x_end"]:+.2f} m).']
     return ExperimentResult('e3_imbalance', cols, rows, checks, data={'metrics': mets},
                             notes=notes)
 
 
 def figures(res: ExperimentResult):
-    fl = flights()
-    figs = {}
-    fig, axs = figure(1, 2, figsize=(12, 5))
-    for n in CASES:
-        m, t0, t1 = fl[n]
-        b = m.runner.log()
-        j = window(b.t_s, t0, t1)
-        ax = axs[0] if n.startswith('k1') or n == 'nominal' else axs[1]
-        ax.plot(b.position_m[j, 0], b.position_m[j, 1], label=n)
-    for ax in axs:
-        ref = fl['nominal'][0].missions[0][1].reference_xy
-        ax.plot(ref[:, 0], ref[:, 1], 'k:', label='plan')
-        ax.plot(SQUARE[:, 0], SQUARE[:, 1], 'ko')
-        ax.set_aspect('equal')
-        ax.grid(True)
-        ax.legend()
-        ax.set_xlabel('x [m]')
-        ax.set_ylabel('y [m]')
-    axs[0].set_title('E3: rotors 1&2 scaled (cf. paper fig. 15)')
-    axs[1].set_title('E3: rotors 2&3 scaled (control case)')
-    figs['fig_e3_xy'] = fig
-    fig, axs = figure(2, 1, figsize=(8, 6), sharex=True)
-    for n in CASES:
-        m, t0, t1 = fl[n]
-        b = m.runner.log()
-        j = window(b.t_s, t0, t1)
-        axs[0].plot(b.t_s[j] - t0, b.position_m[j, 0], label=n)
-        axs[1].plot(b.t_s[j] - t0, b.position_m[j, 1], label=n)
-    axs[0].set_ylabel('x [m]')
-    axs[1].set_ylabel('y [m]')
-    axs[1].set_xlabel('t - t_start [s]')
-    axs[0].legend(fontsize=8)
-    for ax in axs:
-        ax.grid(True)
-    figs['fig_e3_xy_t'] = fig
-    return figs
+    """The paper's Fig. 15 (fig15_imbalance.py)."""
+    from experiments import fig15_imbalance
+    return fig15_imbalance.figures()
 
 
 def main() -> int:

@@ -7,7 +7,7 @@ mixing (the runner's mixer). Two negative cases are also flown and reported (not
 the Euler angle layer instead of the level-first law, and plain per-motor clipping instead of
 attitude priority. A refused request at low altitude (hover at 1.5 m) is part of the checks.
 
-Run:  .venv/bin/python experiments/e4_flip.py
+Run:  .venv/bin/python -m experiments e4_flip
 """
 from __future__ import annotations
 
@@ -20,8 +20,8 @@ import numpy as np
 
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from experiments.common import (Check, ExperimentResult, figure, loop_metrics, os4,  # noqa
-                                write_outputs)
+from experiments.common import (Check, ExperimentResult, figure, finish,  # noqa
+                                legend_outside, loop_metrics, os4, run_mission, write_outputs)
 
 T_FLIP_S = 8.0
 HOME = (0.0, 0.0, 5.0)
@@ -54,7 +54,7 @@ class PlainClipMixer:
 
 
 def fly(level_first: bool = True, priority: bool = True, z0: float = 5.0,
-        t_end_s: float = 30.0, t_flip_s: float = T_FLIP_S, tau1_s=None):
+        t_end_s: float = 30.0, t_flip_s: float = T_FLIP_S, tau1_s=None, desc: str = 'E4 flip'):
     from quad_navigation.core import batch_mission as bm
     from quad_navigation.core.looping import LoopingConfig
     params, design = os4()
@@ -66,16 +66,19 @@ def fly(level_first: bool = True, priority: bool = True, z0: float = 5.0,
         plain = PlainClipMixer(m.runner.mixer)
         m.angle.mixer = plain
         m.angle.inner.mixer = plain
-    m.run_until(t_end_s)
+    run_mission(m, t_end_s, desc)
     return m
 
 
 @functools.lru_cache(maxsize=None)
 def flights():
-    return {'nominal': fly(), 'euler_recovery': fly(level_first=False),
-            'plain_clipping': fly(priority=False), 'analytic_tau1': fly(tau1_s=ANALYTIC_TAU1_S),
-            'analytic_tau1_plain': fly(tau1_s=ANALYTIC_TAU1_S, priority=False),
-            'low_altitude': fly(z0=1.5, t_end_s=12.0)}
+    return {'nominal': fly(desc='E4 nominal'),
+            'euler_recovery': fly(level_first=False, desc='E4 Euler recovery'),
+            'plain_clipping': fly(priority=False, desc='E4 plain clipping'),
+            'analytic_tau1': fly(tau1_s=ANALYTIC_TAU1_S, desc='E4 analytic tau1'),
+            'analytic_tau1_plain': fly(tau1_s=ANALYTIC_TAU1_S, priority=False,
+                                       desc='E4 analytic tau1, plain clipping'),
+            'low_altitude': fly(z0=1.5, t_end_s=12.0, desc='E4 refused at 1.5 m')}
 
 
 def _ground(m) -> bool:
@@ -145,36 +148,49 @@ def run() -> ExperimentResult:
                             notes=notes)
 
 
+LABELS = {'nominal': 'lag-corrected tau_1, level-first, priority (ours)',
+          'euler_recovery': 'Euler recovery law', 'plain_clipping': 'plain per-motor clipping',
+          'analytic_tau1': 'analytic tau_1 = 0.060 s',
+          'analytic_tau1_plain': 'analytic tau_1, plain clipping'}
+
+
 def figures(res: ExperimentResult):
+    from experiments.plots import plot_rotors, rotation_since_spin_deg
     fl = flights()
     figs = {}
-    fig, axs = figure(4, 1, figsize=(8, 10), sharex=True)
-    for k, style in (('nominal', 'C0'), ('euler_recovery', 'C1--'), ('plain_clipping', 'C2:'),
+    fig, axs = figure(4, 1, figsize=(11, 10), sharex=True)
+    for k, style in (('nominal', 'C0-'), ('euler_recovery', 'C1--'), ('plain_clipping', 'C2:'),
                      ('analytic_tau1', 'C4-.'), ('analytic_tau1_plain', 'C5:')):
         b = fl[k].runner.log()
-        axs[0].plot(b.t_s, b.position_m[:, 2], style, label=k)
-        axs[1].plot(b.t_s, b.position_m[:, 0], style, label=k)
-        axs[2].plot(b.t_s, b.state[:, 11], style, label=k)
-        axs[3].plot(b.t_s, b.voltages_v[:, 0], style, label=f'{k} u_1')
+        axs[0].plot(b.t_s, b.position_m[:, 2], style, label=LABELS[k])
+        axs[1].plot(b.t_s, b.position_m[:, 0], style, label=LABELS[k])
+        axs[2].plot(b.t_s, b.state[:, 11], style, label=LABELS[k])
     b = fl['nominal'].runner.log()
-    axs[3].plot(b.t_s, b.voltages_v[:, 2], 'C3', lw=0.8, label='nominal u_3')
-    for ax, lab in zip(axs, ('z [m]', 'x [m]', 'omega_y [rad/s]', 'voltage [V]')):
+    plot_rotors(axs[3], b.t_s, b.voltages_v, ' (ours)')
+    for ax, lab in zip(axs, ('z [m]', 'x [m]', 'omega_y [rad/s]', 'motor voltage [V]')):
         ax.set_ylabel(lab)
         ax.grid(True)
-        ax.legend(fontsize=8)
+        legend_outside(ax)
     axs[-1].set_xlabel('t [s]')
-    axs[0].set_title('E4: flip in isolation (cf. paper fig. 9 flip segment)')
+    finish(fig, 'E4: flip in isolation from hover at (0, 0, 5), requested at 8 s '
+           '(paper section 4.5; the variants of MODEL_SPEC 9.5)')
     figs['fig_e4_flip'] = fig
-    fig, axs = figure(2, 1, figsize=(8, 6), sharex=True)
+    fig, axs = figure(3, 1, figsize=(10, 8), sharex=True)
     j = (b.t_s > 7.5) & (b.t_s < 12.0)
-    axs[0].plot(b.t_s[j], b.state[j, 11])
-    axs[0].set_ylabel('omega_y [rad/s]')
-    for y in (b.voltages_v[j].T):
-        axs[1].plot(b.t_s[j], y)
-    axs[1].set_ylabel('u_1..u_4 [V]')
-    axs[1].set_xlabel('t [s]')
+    n = fl['nominal'].log()
+    axs[0].plot(b.t_s[j], rotation_since_spin_deg(b, n)[j],
+                label='rotation about body y since SPIN')
+    axs[0].axhline(360.0, color='k', lw=0.6, ls='--', label='one loop (360 deg)')
+    axs[0].set_ylabel('integral of omega_y [deg]')
+    axs[1].plot(b.t_s[j], b.state[j, 11], label='omega_y')
+    axs[1].set_ylabel('omega_y [rad/s]')
+    plot_rotors(axs[2], b.t_s[j], b.voltages_v[j])
+    axs[2].set_ylabel('motor voltage [V]')
+    axs[2].set_xlabel('t [s]')
     for ax in axs:
         ax.grid(True)
+        legend_outside(ax)
+    finish(fig, 'E4: flip zoom, nominal case (SPIN: rotors 1, 2 off; COUNTER_SPIN: 3, 4 off)')
     figs['fig_e4_flip_zoom'] = fig
     return figs
 

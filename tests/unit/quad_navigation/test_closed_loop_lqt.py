@@ -31,9 +31,16 @@ def _run(fl, v):
 
 def test_lqt_mode_switching(fl):
     m, t0, t1, b, n = _run(fl, 'LQT+plan')
-    j = window(n.t_s, t0 + 0.05, t0 + m.missions[0][1].duration_s - 0.05)
+    plan = m.missions[0][1]
+    # TRAJECTORY until the tracker hands over (the start of the gain fade, inside the hold),
+    # then POSITION holding the final waypoint for the rest of the horizon
+    t_h = t0 + plan.handover_s
+    assert plan.reference_duration_s < plan.handover_s < plan.duration_s
+    j = window(n.t_s, t0 + 0.05, t_h - 0.05)
     assert set(n.mode[j]) == {'TRAJECTORY'}
-    jb = window(b.t_s, t0 + 0.05, t0 + m.missions[0][1].duration_s - 0.05)
+    assert set(n.mode[window(n.t_s, t_h + 0.05, t1)]) == {'POSITION'}
+    assert np.allclose(b.position_ref[window(b.t_s, t_h + 0.05, t1), :2], SQUARE[-1])
+    jb = window(b.t_s, t0 + 0.05, t_h - 0.05)
     # position layer off, height on: the attitude reference is the LQT's
     assert np.all(b.height_state[jb] >= 1)
     # (the yaw rotation preserves the norm of the tilt command)

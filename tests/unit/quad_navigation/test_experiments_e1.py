@@ -28,4 +28,5 @@ NAMES = [
 ]
 
 
-result, test_acceptance, test_every_check_is_listed = acceptance_suite(exp, NAMES)
+result, test_acceptance, test_every_check_is_listed, test_docs_match_run = \
+    acceptance_suite(exp, NAMES)

@@ -22,7 +22,11 @@ NAMES = [
     'C4a',
     'C4b',
     'C5',
+    'T2a',   # the Table 2 workspace bound, asserted on E2's reference (issue 16)
+    'T2b',
+    'H1',    # the end-of-horizon handover (issue 16)
 ]
 
 
-result, test_acceptance, test_every_check_is_listed = acceptance_suite(exp, NAMES)
+result, test_acceptance, test_every_check_is_listed, test_docs_match_run = \
+    acceptance_suite(exp, NAMES)

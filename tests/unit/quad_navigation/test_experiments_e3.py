@@ -22,7 +22,10 @@ NAMES = [
     'k2=k3=1.05: mirrors (y disturbed)',
     'k2=k3=0.95: mirrors (x unaffected)',
     'k2=k3=0.95: mirrors (y disturbed)',
+    'k1=k2=1.05: held after handover',    # no drift after the LQT hands over (issue 16)
+    'k1=k2=0.95: held after handover',
 ]
 
 
-result, test_acceptance, test_every_check_is_listed = acceptance_suite(exp, NAMES)
+result, test_acceptance, test_every_check_is_listed, test_docs_match_run = \
+    acceptance_suite(exp, NAMES)
