@@ -191,7 +191,7 @@ def figures(res=None):
                    label='paper Table 3, Q/R (x)')
     axs[0].set_ylim(0.0, 1.1 * TABLE3_Q[0] / TABLE3_R[0])
     axs[0].set_xlabel('simulation run of the iteration')
-    axs[0].set_ylabel('Q/R (x)')
+    axs[0].set_ylabel('Q/R (x) [deg^2/m^2]')
     ax2 = axs[1]
     ax2.plot(range(1, len(umax) + 1), umax, 's-', color='C1', label='max |u_x| of each run')
     ax2.axhline(8.0, color='k', ls='--', lw=0.8, label='Table 2: 8 deg')
