@@ -69,6 +69,7 @@ def fly(variant: str, rotor_scale: Sequence[float] = (1.0, 1.0, 1.0, 1.0),
     """
     from quad_navigation.core import batch_mission as bm
     from quad_navigation.core.mission import MissionVariant
+    from quad_navigation.core.navigation_controller import NavigationConfig
     params, design = os4()
     if variant == 'POS':
         entry = bm.pos_waypoints(START_T_S, waypoints)
@@ -84,7 +85,13 @@ def fly(variant: str, rotor_scale: Sequence[float] = (1.0, 1.0, 1.0, 1.0),
     else:
         raise ValueError(variant)
     desc = f'E2 {variant}' + ('' if tuple(rotor_scale) == (1.0,) * 4 else f' k={rotor_scale}')
+    # every case flies the same reference from the pattern's first waypoint, as in the paper:
+    # the navigation node's rule of prepending the vehicle's position when it is more than
+    # 5 cm away (it is, by its steady offset, in the imbalance cases of E3) is widened here so
+    # the cases stay comparable
+    nav = NavigationConfig(prepend_tolerance_m=10.0)
     m = bm.MissionRunner(params, [entry], design=design, rotor_scale=rotor_scale,
+                         navigation_config=nav,
                          initial_position_m=(float(waypoints[0, 0]), float(waypoints[0, 1]), z_m))
     if variant == 'POS':
         t_cap = 80.0 if t_end_s is None else t_end_s

@@ -64,8 +64,7 @@ def fly(level_first: bool = True, priority: bool = True, z0: float = 5.0,
                          looping_config=cfg, log_rate_hz=500.0)
     if not priority:
         plain = PlainClipMixer(m.runner.mixer)
-        m.angle.mixer = plain
-        m.angle.inner.mixer = plain
+        m.runner.angle.mixer = plain
     run_mission(m, t_end_s, desc)
     return m
 

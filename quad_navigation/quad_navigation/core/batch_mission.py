@@ -513,9 +513,12 @@ class MissionRunner:
             self._nav_tick(t)
             self._log_row(t)
             if self.loop.enabled:
+                if not self.loop.armed:      # the first step after the enable: the request
+                    self._loop_step(t)
                 for _ in range(n_sub):
-                    self._loop_step(r.t_s)
                     r.run(LOOP_DT_S)
+                    if self.loop.enabled:
+                        self._loop_step(r.t_s)
             else:
                 r.run(NAV_DT_S)
 
@@ -544,10 +547,18 @@ LEVEL_FIRST_STATES = ('CONTROL_ACTIVATION', 'ABORTED')
 def _planner_overrides(planner: Dict[str, Any]) -> Dict[str, Any]:
     """prepare_mission keywords of a timetable mission entry -> NavigationConfig fields."""
     names = {'v_nom': 'v_nom_m_s', 'v_max': 'v_max_m_s', 'a_max': 'a_max_m_s2',
-             'refine_eps_m': 'refine_eps_m', 'line_speed_m_s': 'line_speed_m_s'}
+             'refine_eps_m': 'refine_eps_m', 'line_speed_m_s': 'line_speed_m_s',
+             'workspace_limit_m': 'workspace_limit_m', 'handover': 'handover', 'q': 'lqt_q',
+             'r': 'lqt_r', 'p': 'lqt_p'}
     out = {}
     for k, v in planner.items():
         if k not in names:
             raise ValueError(f'mission planner option {k!r} not one of {sorted(names)}')
-        out[names[k]] = 0.0 if (k == 'refine_eps_m' and v is None) else float(v)
+        if k == 'refine_eps_m':
+            v = 0.0 if v is None else float(v)
+        elif k in ('q', 'r', 'p'):
+            v = tuple(float(x) for x in np.broadcast_to(np.asarray(v, dtype=float), (2,)))
+        elif k not in ('workspace_limit_m', 'handover'):
+            v = float(v)
+        out[names[k]] = v
     return out

@@ -27,6 +27,7 @@ from quad_plant.core.rotation import world_to_yaw_frame
 
 from .executive_controller import Effect, VehicleSample
 from .fly_by_wire import FlyByWireConfig, velocity_controller
+from .lqt import TABLE3_P, TABLE3_Q, TABLE3_R
 from .mission import MissionPlan, MissionTracker, MissionVariant, prepare_mission
 
 __all__ = ['NavigationConfig', 'NavigationController', 'AttitudeCommand']
@@ -45,6 +46,11 @@ class NavigationConfig:
         xy_max_m, z_min_m, z_max_m: the waypoint envelope [m].
         prepend_tolerance_m: prepend the vehicle's position when the first waypoint is farther.
         velocity_ref_timeout_s: an older velocity reference counts as zero (brake) [s].
+        workspace_limit_m: the planned reference must stay in |x|, |y| <= this (Table 2's
+            workspace; the plan is refined where it bulges out, else refused); None: not checked.
+        handover: the mission is done at the start of the LQT's end-of-horizon gain fade, and
+            the executive holds the final waypoint from there (MODEL_SPEC 8.2; issue 16).
+        lqt_q, lqt_r, lqt_p: LQT weights per axis (Table 3).
         fbw: FlyByWireConfig of the velocity loop (K_v, tilt limit).
     """
 
@@ -60,6 +66,11 @@ class NavigationConfig:
     z_max_m: float = 10.0
     prepend_tolerance_m: float = 0.05
     velocity_ref_timeout_s: float = 0.5
+    workspace_limit_m: Optional[float] = None
+    handover: bool = True
+    lqt_q: Tuple[float, float] = TABLE3_Q
+    lqt_r: Tuple[float, float] = TABLE3_R
+    lqt_p: Tuple[float, float] = TABLE3_P
     fbw: FlyByWireConfig = field(default_factory=FlyByWireConfig)
 
 
@@ -187,7 +198,9 @@ class NavigationController:
             plan = prepare_mission(xy, variant=c.variant, v_nom=c.v_nom_m_s, v_max=c.v_max_m_s,
                                    a_max=c.a_max_m_s2,
                                    refine_eps_m=c.refine_eps_m if c.refine_eps_m > 0.0 else None,
-                                   line_speed_m_s=c.line_speed_m_s)
+                                   line_speed_m_s=c.line_speed_m_s, q=c.lqt_q, r=c.lqt_r,
+                                   p=c.lqt_p, workspace_limit_m=c.workspace_limit_m,
+                                   handover=c.handover)
         except ValueError as exc:   # PlannerError is a ValueError
             self.refuse('waypoints', str(exc))
             if self.state != 'TRACKING':

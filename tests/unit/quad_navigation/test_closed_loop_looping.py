@@ -52,10 +52,12 @@ def test_flip_completes_and_recovers(fl):
 def test_flip_sequence_states_and_layers(fl):
     m = fl['nominal']
     b, n = m.runner.log(), m.log()
-    states = [e[4] for e in m.events if e[1] == 'looping' and e[2] == 'STATE']
+    # the looping/state values the looping node publishes (the twin logs the same strings):
     # LIFT_OFF is entered by the accepted request, then the automaton walks the other states
+    states = [e[4] for e in m.events if e[1] == 'looping' and e[2] == 'STATE']
     assert [e[2] for e in m.events if e[1] == 'looping'][0] == 'REQUEST'
-    assert states == ['SPIN', 'SPINNING', 'COUNTER_SPIN', 'CONTROL_ACTIVATION', 'DORMANT']
+    assert states == ['LIFT_OFF', 'SPIN', 'SPINNING', 'COUNTER_SPIN', 'CONTROL_ACTIVATION',
+                      'DONE', 'DORMANT']
     assert 'LIFT_OFF' in set(n.loop_state)
     # open-loop states: height layer off (logged -1), the automaton's voltages on the motors
     j = np.isin(n.loop_state, ['LIFT_OFF', 'SPIN', 'SPINNING', 'COUNTER_SPIN'])
