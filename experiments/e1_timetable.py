@@ -66,11 +66,19 @@ def flight(change_law: str = 'speed_feedback', t_end_s: float = T_END_S):
     return m
 
 
+def request_times(m) -> List[float]:
+    """When each leg's request and the flip took effect: the timetable's times, or those a
+    recorded flight reports (``m.request_times_s``: the graph's executive stamps them, later
+    than the timetable on a loaded machine)."""
+    return list(getattr(m, 'request_times_s', None) or [t for t, _ in LEGS] + [T_FLIP_S])
+
+
 def leg_metrics(m, k: int) -> Dict[str, float]:
     b = m.runner.log()
     t = b.t_s
-    t0, (x, y, z, yaw) = LEGS[k]
-    t1 = LEGS[k + 1][0] if k + 1 < len(LEGS) else T_FLIP_S
+    times = request_times(m)
+    t0, (x, y, z, yaw) = times[k], LEGS[k][1]
+    t1 = times[k + 1]
     j = window(t, t0, t1 - 1e-3)
     p = b.position_m
     e_xy = np.hypot(p[:, 0] - x, p[:, 1] - y)
@@ -130,11 +138,13 @@ def leg_metrics(m, k: int) -> Dict[str, float]:
     return out
 
 
-def run() -> ExperimentResult:
-    m = flight()
+def run(m=None) -> ExperimentResult:
+    """E1's table and section 9 checks of a flight: the batch twin's (default) or any flight
+    with the same view, e.g. a recorded node-graph flight (experiments.bag_flight.BagFlight)."""
+    m = flight() if m is None else m
     b = m.runner.log()
     legs = [leg_metrics(m, k) for k in range(len(LEGS))]
-    fl = loop_metrics(b, m.log(), T_FLIP_S, (0.0, 0.0, 5.0))
+    fl = loop_metrics(b, m.log(), request_times(m)[-1], (0.0, 0.0, 5.0))
     fl['ground'] = bool(np.min(b.position_m[:, 2]) <= 0.05)
     L0, L1, L2, L3 = legs
     cols = ['leg', 'ours', 'spec reference']

@@ -2,10 +2,13 @@
 import os
 from pathlib import Path
 import re
+import sys
 
 import yaml
 
 REPO = Path(__file__).resolve().parents[2]
+if str(REPO) not in sys.path:      # the system tests score flights with experiments/ code
+    sys.path.insert(0, str(REPO))
 
 
 def pids_started(text: str) -> dict[str, int]:

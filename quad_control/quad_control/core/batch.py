@@ -114,6 +114,11 @@ class BatchRunner:
         plant_rate_hz, angle_rate_hz, outer_rate_hz, log_rate_hz: schedule; each of the last three
             must divide plant_rate_hz.
         tilt_compensation: height-layer tilt compensation.
+        angle_off: what the rotors get while the angle layer is disabled and no override is
+            set: 'collective' (four equal voltages of the current collective thrust) or
+            'no_command' (as plant_sim with no motor_cmd: the last voltages are held for
+            esc_timeout_s, then the motors are off -- the node graph's LANDED).
+        esc_timeout_s: plant_sim's command_timeout_s, for angle_off='no_command'.
     """
 
     def __init__(self, params: VehicleParams, design: Optional[object] = None,
@@ -125,7 +130,13 @@ class BatchRunner:
                  initial_yaw_rad: float = 0.0, rotors_at_hover: bool = True,
                  plant_rate_hz: float = 1000.0, angle_rate_hz: float = 500.0,
                  outer_rate_hz: float = 100.0, log_rate_hz: float = 100.0,
-                 tilt_compensation: bool = True) -> None:
+                 tilt_compensation: bool = True, angle_off: str = 'collective',
+                 esc_timeout_s: float = 0.2) -> None:
+        if angle_off not in ('collective', 'no_command'):
+            raise ValueError(f"angle_off: 'collective' or 'no_command', got {angle_off!r}")
+        self.angle_off = angle_off
+        self.esc_timeout_s = float(esc_timeout_s)
+        self._last_command_s = 0.0
         if design is None:
             from quad_control.core.design import cached_design  # noqa: PLC0415
             design = cached_design(params)
@@ -283,10 +294,14 @@ class BatchRunner:
                                                 a[0], a[1], a[2], self.thrust_cmd_n)
                         self.last_mix = mix
                         self.voltages_v = mix.voltages_v
-                    else:
+                    elif self.angle_off == 'collective':
                         self.voltages_v = self.mixer.hold_voltages(self.thrust_cmd_n)
+                    elif t - self._last_command_s > self.esc_timeout_s:
+                        self.voltages_v = np.zeros(4)      # no command: the ESCs time out
                     if self.motor_override is not None:
                         self.voltages_v = self.motor_override
+                    if self.enabled['angle'] or self.motor_override is not None:
+                        self._last_command_s = t
                 if k % ld == 0:
                     rows.append(self._row(t, s, eul))
             m = min(chunk - k % chunk, k_end - k)  # plant steps until the next event

@@ -75,7 +75,8 @@ class Flight:
 
     Attributes:
         odom: ``pos`` (N,3) world ENU [m], ``quat`` (N,4) [w,x,y,z] body->world, ``rpy`` (N,3)
-            roll/pitch/yaw [rad] (ZYX), ``vel_b`` (N,3) body FLU [m/s], ``vel_w`` (N,3) [m/s].
+            roll/pitch/yaw [rad] (ZYX), ``vel_b`` (N,3) body FLU [m/s], ``vel_w`` (N,3) [m/s],
+            ``omega_b`` (N,3) body rates [rad/s].
         position_ref: ``pos`` (N,3) [m], ``yaw`` (N,) [rad].
         attitude_cmd: ``rpy`` (N,3) [rad].
         motor_cmd: ``v`` (N,4) [V] rotors 1..4 (as commanded, not clamped).
@@ -86,6 +87,8 @@ class Flight:
         waypoints / planned_path: list of (t [s], (M,3) positions [m], (M,) yaw [rad]).
         diag_values: /diagnostics numeric values whose key mentions energy:
             {'<status name>: <key>': [(t, value), ...]}.
+        executive_transitions: the executive's transition reports, (t [s of sim time, as the
+            executive stamped them], 'SRC -> DST on EVENT (row)'), in order.
         topics: bag topic -> (type, message count).
         time_base: per stream, 'header' (samples at their header stamps) or 'bag'.
     """
@@ -95,7 +98,8 @@ class Flight:
     end_ns: int
     namespace: str
     topics: dict[str, tuple[str, int]]
-    odom: Series = field(default_factory=lambda: _empty(pos=3, quat=4, rpy=3, vel_b=3, vel_w=3))
+    odom: Series = field(default_factory=lambda: _empty(pos=3, quat=4, rpy=3, vel_b=3, vel_w=3,
+                                                        omega_b=3))
     position_ref: Series = field(default_factory=lambda: _empty(pos=3, yaw=0))
     attitude_cmd: Series = field(default_factory=lambda: _empty(rpy=3))
     motor_cmd: Series = field(default_factory=lambda: _empty(v=4))
@@ -106,6 +110,7 @@ class Flight:
     waypoints: list[tuple[float, np.ndarray, np.ndarray]] = field(default_factory=list)
     planned_path: list[tuple[float, np.ndarray, np.ndarray]] = field(default_factory=list)
     diag_values: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
+    executive_transitions: list[tuple[float, str]] = field(default_factory=list)
     time_base: dict[str, str] = field(default_factory=dict)
 
     @property
@@ -305,10 +310,12 @@ def _load(reader: AnyReader, path: Path, progress: bool, namespace: str | None) 
         if r == ODOM:
             p, o = msg.pose.pose.position, msg.pose.pose.orientation
             v = msg.twist.twist.linear
+            w = msg.twist.twist.angular
             b['t'].append(t)
             b.setdefault('pos', []).append((p.x, p.y, p.z))
             b.setdefault('quat', []).append((o.w, o.x, o.y, o.z))
             b.setdefault('vel_b', []).append((v.x, v.y, v.z))
+            b.setdefault('omega_b', []).append((w.x, w.y, w.z))
         elif r == POSITION_REF:
             p, o = msg.pose.position, msg.pose.orientation
             b['t'].append(t)
@@ -343,6 +350,14 @@ def _load(reader: AnyReader, path: Path, progress: bool, namespace: str | None) 
             (fl.waypoints if r == WAYPOINTS else fl.planned_path).append((t, pos, yaw))
         elif r == DIAGNOSTICS:
             for st in msg.status:
+                if st.name.endswith('executive: transition') and st.message.startswith(
+                        'transition '):
+                    vals = {kv.key: kv.value for kv in st.values}
+                    try:
+                        t_exe = float(vals['t_s'])
+                    except (KeyError, ValueError):
+                        t_exe = t
+                    fl.executive_transitions.append((t_exe, st.message[len('transition '):]))
                 for kv in st.values:
                     if 'energy' in kv.key.lower():
                         try:
@@ -382,7 +397,8 @@ def _load(reader: AnyReader, path: Path, progress: bool, namespace: str | None) 
         vb = arr(ODOM, 'vel_b', 3)
         fl.odom = Series(times(ODOM), {'pos': arr(ODOM, 'pos', 3), 'quat': q,
                                        'rpy': quat_to_rpy(q), 'vel_b': vb,
-                                       'vel_w': rotate(q, vb)})
+                                       'vel_w': rotate(q, vb),
+                                       'omega_b': arr(ODOM, 'omega_b', 3)})
     if POSITION_REF in buf:
         fl.position_ref = Series(times(POSITION_REF), {
             'pos': arr(POSITION_REF, 'pos', 3),

@@ -50,6 +50,8 @@ __all__ = [
     'flip',
     'mission',
     'pos_waypoints',
+    'request',
+    'timetable_from_scenario',
     'MissionLog',
     'MissionRunner',
     'thrust_max_climbing',
@@ -79,6 +81,19 @@ class TimetableEntry:
     kind: str
     data: Dict[str, Any] = field(default_factory=dict)
     retry: bool = False
+    retry_for_s: float = math.inf
+    retry_period_s: float = 0.0
+    first_t_s: Optional[float] = None
+    next_t_s: float = -math.inf
+
+    def may_retry(self, t_s: float) -> bool:
+        """A refused request is sent again (the scenario player's rule: every
+        ``retry_period_s`` for ``retry_for_s`` after the first attempt; the experiments'
+        ``retry`` entries: every tick, without limit)."""
+        if self.first_t_s is None:
+            self.first_t_s = t_s
+        self.next_t_s = t_s + self.retry_period_s
+        return self.retry and t_s - self.first_t_s + self.retry_period_s <= self.retry_for_s
 
 
 def goal(t_s: float, x_m: float, y_m: float, z_m: float, yaw_rad: float) -> TimetableEntry:
@@ -96,6 +111,56 @@ def mission(t_s: float, waypoints_xy, variant: MissionVariant = MissionVariant.L
     """Plan (waypoints, variant, planner keywords of prepare_mission) and execute a mission."""
     return TimetableEntry(t_s, 'mission', {'waypoints': np.asarray(waypoints_xy, dtype=float),
                                            'variant': variant, 'planner': planner}, retry=retry)
+
+
+def request(t_s: float, kind: str, retry_for_s: float = 0.0) -> TimetableEntry:
+    """A service request of the executive: 'takeoff', 'land', 'failsafe', 'set_position',
+    'set_fly_by_wire' (retried every 0.5 s for retry_for_s, as the scenario player does)."""
+    return TimetableEntry(t_s, kind, retry=retry_for_s > 0.0, retry_for_s=retry_for_s,
+                          retry_period_s=0.5)
+
+
+def timetable_from_scenario(scenario) -> Tuple[List[TimetableEntry],
+                                               Optional[Callable[[float], Optional[StickInput]]]]:
+    """The twin's timetable of a scenario file (quad_msgs_tools.operator.scenario.Scenario),
+    with the player's semantics: a refused service call is repeated every 0.5 s for the entry's
+    ``retry_for_s``; a mission is planned then executed (executions retried likewise).
+
+    Returns:
+        (entries, joystick): the joystick profile as a function of time (None if none).
+    """
+    out: List[TimetableEntry] = []
+    profiles = []
+    for e in scenario.entries:
+        r = dict(retry=e.retry_for_s > 0.0, retry_for_s=e.retry_for_s, retry_period_s=0.5)
+        if e.request == 'goal':
+            g = e.goal
+            out.append(goal(e.t_s, g.x, g.y, g.z, g.yaw_rad))
+        elif e.request == 'mission':
+            pts = np.array([[w.x, w.y] for w in e.points], dtype=float)
+            out.append(TimetableEntry(e.t_s, 'mission', {'waypoints': pts,
+                                                         'variant': None, 'planner': {}}, **r))
+        elif e.request == 'mode':
+            out.append(TimetableEntry(e.t_s, 'set_position' if e.mode == 'position'
+                                      else 'set_fly_by_wire', **r))
+        elif e.request in ('takeoff', 'land', 'failsafe', 'flip'):
+            out.append(TimetableEntry(e.t_s, e.request, **r))
+        elif e.request == 'joystick_profile':
+            profiles.append((e.t_s, e.profile))
+        else:
+            raise ValueError(f'{e.label}: request {e.request!r} has no batch twin')
+    if not profiles:
+        return out, None
+
+    def joystick(t: float) -> Optional[StickInput]:
+        active = [(t0, pr) for t0, pr in profiles if t >= t0]
+        if not active:
+            return None
+        t0, pr = active[-1]
+        frame, _ = pr.sample(t - t0)
+        ax = list(frame.axes) + [0.0] * 4
+        return StickInput(x=float(ax[1]), y=float(ax[0]), throttle=float(ax[3]))
+    return out, joystick
 
 
 def pos_waypoints(t_s: float, waypoints_xy, reach_m: float = 0.1,
@@ -232,6 +297,7 @@ class MissionRunner:
         self.params = params
         if initial_mode is Mode.LANDED:
             runner_kwargs.setdefault('rotors_at_hover', False)
+        runner_kwargs.setdefault('angle_off', 'no_command')   # the graph: no motor_cmd
         self.runner = BatchRunner(params, design=design, rotor_scale=tuple(rotor_scale),
                                   initial_position_m=tuple(initial_position_m),
                                   initial_yaw_rad=initial_yaw_rad, **runner_kwargs)
@@ -291,10 +357,9 @@ class MissionRunner:
         pos, vel, eul = self._meas()
         smp = VehicleSample(t, pos, vel, float(eul[2]))
         self.executive.set_state(smp)
-        r = self.runner
-        self.executive.set_height_state(r.height.state.value if r.enabled['height'] else
-                                        (r.height.state.value if self._enables['height'] is
-                                         None else ''))
+        # height/state as the height node publishes it: the automaton's state, also while the
+        # layer is disabled (frozen)
+        self.executive.set_height_state(self.runner.height.state_name)
         return smp
 
     @property
@@ -392,13 +457,13 @@ class MissionRunner:
                 pts = [(float(x), float(y), float(pos[2])) for x, y in entry.data['waypoints']]
                 nav = self.navigation
                 cfg = nav.cfg
-                nav.cfg = replace(cfg, variant=entry.data['variant'],
+                nav.cfg = replace(cfg, variant=entry.data['variant'] or cfg.variant,
                                   **_planner_overrides(entry.data['planner']))
                 plan = nav.plan_mission(pts, pos[:2])
                 nav.cfg = cfg
                 self._apply_navigation(t)
                 if plan is None:
-                    return not entry.retry
+                    return not entry.may_retry(t)
                 entry.data['plan'] = plan
                 path = plan.planned_path()
                 ex.set_plan(tuple(path[0]), tuple(path[-1]))
@@ -420,7 +485,7 @@ class MissionRunner:
         else:
             raise ValueError(f'unknown timetable entry kind {kind!r}')
         self._apply_executive(t)
-        return ok or not entry.retry
+        return ok or not entry.may_retry(t)
 
     # -------------------------------------------------------------- looping (500 Hz)
     def _loop_step(self, t: float) -> None:
@@ -445,7 +510,9 @@ class MissionRunner:
         smp = self._sample(t)
         still = []
         for entry in self._pending:
-            if not self._handle(t, entry):
+            if t < entry.next_t_s - 1e-9:
+                still.append(entry)       # waiting to be sent again
+            elif not self._handle(t, entry):
                 still.append(entry)
         self._pending = still
         sticks = self.joystick(t) if self.joystick is not None else None
