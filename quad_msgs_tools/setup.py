@@ -27,6 +27,7 @@ setup(
             'waypoints=quad_msgs_tools.operator.waypoints_node:main',
             'goal=quad_msgs_tools.operator.goal_node:main',
             'scenario=quad_msgs_tools.operator.scenario_node:main',
+            'live_view=quad_msgs_tools.live_view_node:main',
         ],
     },
 )
