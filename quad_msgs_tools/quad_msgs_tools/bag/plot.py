@@ -1,9 +1,12 @@
 """PNG figures of a flight, like the paper's (matplotlib, Agg backend; no rclpy).
 
 - ``path3d.png``: 3D path (odom), references, waypoints and the planned path.
-- ``states.png``: x, y, z, yaw over time with their references; mode changes marked.
+- ``states.png``: x, y, z, yaw over time with their references; a band on top names the mode
+  and its sub-states (names only where they fit, so they never overlap).
 - ``controls.png``: motor voltages, attitude commands (roll/pitch) against the measured angles,
-  collective thrust command.
+  collective thrust command; the same mode band.
+
+Titles name the run (``run_name``: the run folder for a graph run's ``<run>/bag``).
 - ``xy_compare.png`` (``plot_xy_compare``): the XY paths of several bags overlaid.
 """
 from __future__ import annotations
@@ -27,20 +30,102 @@ def _legend(ax, **kw) -> None:
         ax.legend(**kw)
 
 
-def _mark_modes(ax, flight: Flight) -> None:
+def run_name(bag: Path) -> str:
+    """The name a person knows a flight by: the bag folder's, or the run folder's when the bag
+    is the graph runner's generic ``<run>/bag`` (``ros2_ws/bags/default_mission_<time>/bag``)."""
+    p = Path(bag).absolute()
+    return p.parent.name if p.name == 'bag' and p.parent.name else p.name
+
+
+# top-level executive modes (quad_navigation.core.executive.Mode) get fixed colours
+MODE_COLORS = {'LANDED': '#bdbdbd', 'TAKE_OFF': '#9ecae1', 'POSITION': '#a1d99b',
+               'FLY_BY_WIRE': '#fdd0a2', 'TRAJECTORY': '#c6dbef', 'LOOPING': '#dadaeb',
+               'LANDING': '#fdae6b', 'FAILSAFE': '#fc9272', '(none)': '#f0f0f0'}
+_SPARE_COLORS = ('#e5f5e0', '#fee6ce', '#efedf5', '#deebf7')
+SUBSTATE_SEP = ':'
+
+
+def _has_modes(flight: Flight) -> bool:
     segs = segments(flight, MODE)
-    if len(segs) <= 1 and segs and segs[0][0] in ('(all)',):
+    return not (len(segs) == 1 and segs[0][0] == '(all)')
+
+
+def _mark_modes(ax, flight: Flight) -> None:
+    """Dotted lines at the mode changes (top-level mode or sub-state)."""
+    if not _has_modes(flight):
         return
-    for mode, a, _b in segs:
+    for _mode, a, _b in segments(flight, MODE)[1:]:
         ax.axvline(a, color='0.7', lw=0.8, ls=':')
     ax.set_xlim(0.0, max(flight.duration_s, 1e-3))
 
 
-def _label_modes(ax, flight: Flight) -> None:
-    ymax = ax.get_ylim()[1]
-    for mode, a, _b in segments(flight, MODE):
-        if mode not in ('(all)', '(none)'):
-            ax.text(a, ymax, f' {mode}', fontsize=7, va='top', rotation=90, color='0.4')
+def _fit_text(ax, renderer, x0: float, x1: float, y: float, options: Sequence[str],
+              **kw) -> None:
+    """Put the first of ``options`` that fits between x0 and x1 (data) centred there."""
+    if x1 <= x0:
+        return
+    span_px = abs(ax.transData.transform((x1, 0))[0] - ax.transData.transform((x0, 0))[0])
+    for text in options:
+        t = ax.text((x0 + x1) / 2, y, text, ha='center', va='center', clip_on=True, **kw)
+        if t.get_window_extent(renderer).width <= span_px - 4:
+            return
+        t.remove()
+
+
+def _mode_band(ax, flight: Flight) -> None:
+    """A band over the time axis: the top-level mode in colour and name (upper row), the
+    sub-states (POSITION:HEIGHT|XY|YAW ...) in the lower row.
+
+    A name is written only inside its own span and only if it fits there (else a shorter form,
+    else nothing), so names never overlap however fast the modes change; the colours still
+    show every segment.
+    """
+    segs = segments(flight, MODE)
+    end = max(flight.duration_s, 1e-3)
+    merged: list[list] = []
+    for value, a, b in segs:
+        top = value.split(SUBSTATE_SEP)[0]
+        if merged and merged[-1][0] == top:
+            merged[-1][2] = b
+        else:
+            merged.append([top, a, b])
+    spare = iter(_SPARE_COLORS * 10)
+    colors: dict[str, str] = {}
+    for top, a, b in merged:
+        if top not in colors:
+            colors[top] = MODE_COLORS.get(top) or next(spare)
+        ax.axvspan(a, b, ymin=0.0, ymax=1.0, color=colors[top], lw=0)
+    for value, a, _b in segs[1:]:
+        ax.axvline(a, ymin=0.0, ymax=0.5, color='white', lw=0.8)
+    for top, a, _b in merged[1:]:
+        ax.axvline(a, color='0.35', lw=0.8)
+    ax.set_xlim(0.0, end)
+    ax.set_ylim(0.0, 1.0)
+    ax.set_yticks([])
+    ax.set_ylabel('mode', rotation=0, ha='right', va='center', fontsize=8)
+    renderer = ax.figure.canvas.get_renderer()
+    for top, a, b in merged:
+        short = top.replace('_', ' ').split()[0][:4]
+        _fit_text(ax, renderer, a, b, 0.75, (top.replace('(none)', 'no mode'), short),
+                  fontsize=7, color='0.15')
+    for value, a, b in segs:
+        if SUBSTATE_SEP in value:
+            sub = value.split(SUBSTATE_SEP, 1)[1]
+            _fit_text(ax, renderer, a, b, 0.25, (sub, sub[:3]), fontsize=6, color='0.3')
+
+
+def _axes_with_mode_band(flight: Flight, n: int, figsize) -> tuple:
+    """A figure of ``n`` stacked time axes, with the mode band on top when the bag has modes.
+
+    Returns:
+        (fig, band axis or None, list of the n data axes).
+    """
+    if not _has_modes(flight):
+        fig, axes = plt.subplots(n, 1, figsize=figsize, sharex=True)
+        return fig, None, list(axes)
+    fig, axes = plt.subplots(n + 1, 1, figsize=(figsize[0], figsize[1] + 0.6), sharex=True,
+                             gridspec_kw={'height_ratios': [0.32] + [1.0] * n})
+    return fig, axes[0], list(axes[1:])
 
 
 def _step_ref(ax, t: np.ndarray, y: np.ndarray, t_end: float, **kw) -> None:
@@ -69,7 +154,7 @@ def plot_path3d(flight: Flight, out: Path) -> Path:
     ax.set_xlabel('x [m]')
     ax.set_ylabel('y [m]')
     ax.set_zlabel('z [m]')
-    ax.set_title(f'3D path: {flight.path.name}')
+    ax.set_title(f'3D path: {run_name(flight.path)}')
     _legend(ax, fontsize=8, loc='upper left')
     fig.tight_layout()
     fig.savefig(out, dpi=DPI)
@@ -78,7 +163,7 @@ def plot_path3d(flight: Flight, out: Path) -> Path:
 
 
 def plot_states(flight: Flight, out: Path) -> Path:
-    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    fig, band, axes = _axes_with_mode_band(flight, 4, (9, 9))
     o, r = flight.odom, flight.position_ref
     end = flight.duration_s
     names = ('x [m]', 'y [m]', 'z [m]', 'yaw [deg]')
@@ -98,18 +183,19 @@ def plot_states(flight: Flight, out: Path) -> Path:
         ax.set_ylabel(names[i])
         ax.grid(alpha=0.3)
         _mark_modes(ax, flight)
-    _label_modes(axes[0], flight)
     _legend(axes[0], fontsize=8, loc='best')
     axes[-1].set_xlabel('t [s]')
-    axes[0].set_title(f'position and yaw: {flight.path.name}')
+    (band or axes[0]).set_title(f'position and yaw: {run_name(flight.path)}')
     fig.tight_layout()
+    if band is not None:
+        _mode_band(band, flight)   # after the layout: the names are fitted to the final axes
     fig.savefig(out, dpi=DPI)
     plt.close(fig)
     return out
 
 
 def plot_controls(flight: Flight, out: Path) -> Path:
-    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    fig, band, axes = _axes_with_mode_band(flight, 4, (9, 9))
     m, a, o, th = flight.motor_cmd, flight.attitude_cmd, flight.odom, flight.thrust_cmd
     if len(m):
         for i in range(4):
@@ -131,8 +217,10 @@ def plot_controls(flight: Flight, out: Path) -> Path:
     for ax in axes:
         ax.grid(alpha=0.3)
         _mark_modes(ax, flight)
-    axes[0].set_title(f'control signals: {flight.path.name}')
+    (band or axes[0]).set_title(f'control signals: {run_name(flight.path)}')
     fig.tight_layout()
+    if band is not None:
+        _mode_band(band, flight)
     fig.savefig(out, dpi=DPI)
     plt.close(fig)
     return out
@@ -153,7 +241,7 @@ def plot_xy_compare(flights: Sequence[Flight], out: Path | str,
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(7, 6))
-    labels = list(labels) if labels else [f.path.name for f in flights]
+    labels = list(labels) if labels else [run_name(f.path) for f in flights]
     for f, lab in zip(flights, labels):
         if len(f.odom):
             ax.plot(f.odom['pos'][:, 0], f.odom['pos'][:, 1], lw=1.2, label=lab)
