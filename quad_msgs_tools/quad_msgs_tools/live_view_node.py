@@ -49,23 +49,25 @@ Exits 0 on SIGINT/SIGTERM, 2 on a refused parameter (the message names it).
 from __future__ import annotations
 
 import importlib
+import math
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+from rclpy.task import Future
 from rclpy.serialization import deserialize_message
 
 from quad_msgs_tools import topics as T
 from quad_msgs_tools.bag.recorder_node import subscription_qos
-from quad_msgs_tools.convert import (parse_motor_cmd, parse_pose, quat_from_msg,
-                                     stamp_to_ns)
+from quad_msgs_tools.convert import parse_motor_cmd, parse_pose
 from quad_msgs_tools.core import live_scene as S
 from quad_msgs_tools.diagnostics import DiagnosticsReporter, OK, WARN
 from quad_msgs_tools.live import cdr
 from quad_msgs_tools.live import channels as C
 from quad_msgs_tools.live import foxglove_out as F
-from quad_msgs_tools.node_utils import ConfigError, declare_parameters, Param, run_node
+from quad_msgs_tools.node_utils import (ConfigError, declare_parameters, Param, run_node,
+                                        stop_requested)
 
 PARAMS = (
     Param('host', '127.0.0.1', 'WebSocket bind address (IP literal or localhost)',
@@ -262,6 +264,8 @@ class LiveViewNode(Node):
                 self.sources[topic] = None
                 continue
             qos = subscription_qos([i.qos_profile for i in infos], depth)
+            if sampled:   # only the newest matters: no acknowledgements for a 500 Hz stream
+                qos.reliability = ReliabilityPolicy.BEST_EFFORT
             sub = self._sampler.create_subscription(cls, topic, lambda _m: None, qos, raw=True)
             self.sources[topic] = Source(topic, msgtype, sub, channel, sampled,
                                          qos.durability == DurabilityPolicy.TRANSIENT_LOCAL,
@@ -328,19 +332,21 @@ class LiveViewNode(Node):
                     self._pose_prio = prio
                     self.trail.clear()
                     self.get_logger().info(f'true pose from {src.topic}')
-                for data in msgs[:-1]:   # the trail: positions straight from the bytes
+                # straight from the bytes: a full Odometry deserialisation costs ~70 us
+                for data in msgs[:-1]:   # the trail
                     try:
                         t_ns, x, y, z = cdr.odometry_stamp_position(data)
                     except ValueError:
                         continue
                     self.trail.add(t_ns * 1e-9, (x, y, z))
-                self._guard(src, self._take_pose, msgs[-1], src.cls)
+                self._guard(src, self._take_pose, msgs[-1], None)
                 continue
             self._guard(src, getattr(self, f'_take_{role}'), msgs[-1], src.cls)
 
     def _guard(self, src: Source, fn, data: bytes, cls) -> None:
+        """``fn`` on the message (``cls`` given) or on the bytes; a failure is reported once."""
         try:
-            fn(deserialize_message(data, cls))
+            fn(data if cls is None else deserialize_message(data, cls))
         except Exception as exc:  # noqa: BLE001 - a malformed message is reported, not fatal
             if not src.warned:
                 src.warned = True
@@ -348,17 +354,17 @@ class LiveViewNode(Node):
                 self.diag.report(WARN, f'{src.topic}: {exc}; not drawn', name='input',
                                  topic=src.topic)
 
-    def _take_pose(self, msg) -> None:
-        p = msg.pose.pose.position
-        pos = np.array([p.x, p.y, p.z], dtype=float)
-        if not np.all(np.isfinite(pos)):
+    def _take_pose(self, data: bytes) -> None:
+        t_ns, p, q_xyzw, lin = cdr.odometry_pose_twist(data)
+        if not all(math.isfinite(v) for v in p):
             raise ValueError('pose has a NaN or Inf position')
-        q = quat_from_msg(msg.pose.pose.orientation)
-        t = msg.twist.twist.linear
-        v_b = np.array([t.x, t.y, t.z], dtype=float)
-        t_ns = stamp_to_ns(msg.header.stamp)
-        self._pose = (t_ns, pos, q, v_b if np.all(np.isfinite(v_b)) else np.zeros(3))
-        self.trail.add(t_ns * 1e-9, pos)
+        x, y, z, w = q_xyzw
+        n = math.sqrt(w * w + x * x + y * y + z * z)
+        if not (math.isfinite(n) and 0.9 < n < 1.1):
+            raise ValueError(f'pose orientation is not a unit quaternion (norm {n:.3g})')
+        v_b = lin if all(math.isfinite(v) for v in lin) else (0.0, 0.0, 0.0)
+        self._pose = (t_ns, np.array(p), np.array([w / n, x / n, y / n, z / n]), v_b)
+        self.trail.add(t_ns * 1e-9, p)
 
     def _take_ref(self, msg) -> None:
         x, y, z, yaw = parse_pose(msg)
@@ -471,10 +477,18 @@ class LiveViewNode(Node):
         super().destroy_node()
 
 
+def _spin(_node, executor) -> None:
+    """Spin in 0.2 s slices inside the executor: one ``spin_once`` per event (the /clock
+    alone is 200-600 events a second) cost ~1-1.5 % of a core more on this machine."""
+    never = Future()
+    while not stop_requested():
+        executor.spin_until_future_complete(never, timeout_sec=0.2)
+
+
 def main(args=None) -> None:
     """Spin until SIGINT/SIGTERM: exit 0 (2 on a refused parameter)."""
     import sys
-    sys.exit(run_node(LiveViewNode, args))
+    sys.exit(run_node(LiveViewNode, args, spin=_spin))
 
 
 if __name__ == '__main__':

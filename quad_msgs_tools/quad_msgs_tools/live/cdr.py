@@ -30,22 +30,44 @@ def _skip_string(cdr: bytes, off: int, e: str) -> int:
     return off + 4 + n
 
 
+def _odometry_offset(cdr: bytes) -> tuple[str, int, int]:
+    e = _endian(cdr)
+    sec, nsec = struct.unpack_from(e + 'iI', cdr, 4)
+    off = _skip_string(cdr, 12, e)           # header.frame_id
+    off = _skip_string(cdr, off, e)          # child_frame_id
+    off += (-(off - 4)) % 8                  # pose.pose.position: float64, 8-aligned
+    return e, sec * 1_000_000_000 + nsec, off
+
+
 def odometry_stamp_position(cdr: bytes) -> tuple[int, float, float, float]:
     """(header stamp [ns], x, y, z [m]) of a nav_msgs/msg/Odometry in CDR.
 
     Layout: Header (stamp: int32 sec, uint32 nanosec; string frame_id), string child_frame_id,
-    PoseWithCovariance (Pose (Point position: 3 float64, ...), ...), ...
+    PoseWithCovariance (Pose (Point position: 3 float64, Quaternion orientation: x, y, z, w),
+    float64[36] covariance), TwistWithCovariance (Twist (linear: 3, angular: 3), float64[36]).
 
     Raises:
         ValueError: the bytes are too short for an Odometry.
     """
     try:
-        e = _endian(cdr)
-        sec, nsec = struct.unpack_from(e + 'iI', cdr, 4)
-        off = _skip_string(cdr, 12, e)           # header.frame_id
-        off = _skip_string(cdr, off, e)          # child_frame_id
-        off += (-(off - 4)) % 8
+        e, t_ns, off = _odometry_offset(cdr)
         x, y, z = struct.unpack_from(e + 'ddd', cdr, off)
     except (struct.error, IndexError):
         raise ValueError('odometry message is too short') from None
-    return sec * 1_000_000_000 + nsec, x, y, z
+    return t_ns, x, y, z
+
+
+def odometry_pose_twist(cdr: bytes) -> tuple[int, tuple, tuple, tuple]:
+    """(header stamp [ns], position (3,) [m], orientation (x, y, z, w), twist.linear (3,)
+    [m/s, child frame]) of a nav_msgs/msg/Odometry in CDR (layout: odometry_stamp_position).
+
+    Raises:
+        ValueError: the bytes are too short for an Odometry.
+    """
+    try:
+        e, t_ns, off = _odometry_offset(cdr)
+        v = struct.unpack_from(e + '7d', cdr, off)
+        lin = struct.unpack_from(e + '3d', cdr, off + 8 * (7 + 36))
+    except (struct.error, IndexError):
+        raise ValueError('odometry message is too short') from None
+    return t_ns, v[:3], v[3:7], lin

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import base64
 import json
+import re
 import struct
 import sys
 import threading
@@ -33,6 +34,7 @@ class FoxgloveClient:
         messages: topic -> [(log_time_ns, payload, wall_time_s)], in arrival order.
         server_times: [(server_time_ns, wall_time_s)] from the ``time`` op.
         server_info: the serverInfo message.
+        statuses: the status messages the server sent (errors and warnings).
     """
 
     def __init__(self, url: str, want: Callable[[str], bool] = lambda _t: True):
@@ -42,6 +44,8 @@ class FoxgloveClient:
         self.messages: dict[str, list[tuple[int, bytes, float]]] = {}
         self.server_times: list[tuple[int, float]] = []
         self.server_info: dict[str, Any] = {}
+        self.statuses: list[dict[str, Any]] = []
+        self._retries = 0
         self._lock = threading.Lock()
         self._ws = None
         self._cm = None
@@ -121,6 +125,18 @@ class FoxgloveClient:
                         subs.append({'id': ch['id'], 'channelId': ch['id']})
             if subs:
                 self._ws.send(json.dumps({'op': 'subscribe', 'subscriptions': subs}))
+        elif op == 'status':
+            self.statuses.append(msg)
+            # foxglove-sdk 0.30 sends an advertisement before it records the channel for the
+            # client, so a quick subscribe can be refused as 'Unknown channel ID: N' although N
+            # was advertised (connected_client.rs, advertise_channels). Ask again.
+            m = re.fullmatch(r'Unknown channel ID: (\d+)', str(msg.get('message', '')))
+            if m and int(m.group(1)) in self.channels and self._retries < 100:
+                self._retries += 1
+                cid = int(m.group(1))
+                time.sleep(0.02)
+                self._ws.send(json.dumps({'op': 'subscribe',
+                                          'subscriptions': [{'id': cid, 'channelId': cid}]}))
         elif op == 'unadvertise':
             with self._lock:
                 for cid in msg.get('channelIds', []):

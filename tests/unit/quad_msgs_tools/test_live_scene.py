@@ -215,19 +215,25 @@ def test_ros_schemas_and_header_stamps():
             pose=ts.types['geometry_msgs/msg/PoseWithCovariance'](
                 pose=ts.types['geometry_msgs/msg/Pose'](
                     position=ts.types['geometry_msgs/msg/Point'](x=1.5, y=-2.25, z=3.0),
-                    orientation=ts.types['geometry_msgs/msg/Quaternion'](x=0, y=0, z=0, w=1)),
+                    orientation=ts.types['geometry_msgs/msg/Quaternion'](
+                        x=0.1, y=-0.2, z=0.3, w=0.9274)),
                 covariance=np.zeros(36)),
             twist=ts.types['geometry_msgs/msg/TwistWithCovariance'](
                 twist=ts.types['geometry_msgs/msg/Twist'](
-                    linear=ts.types['geometry_msgs/msg/Vector3'](x=0, y=0, z=0),
+                    linear=ts.types['geometry_msgs/msg/Vector3'](x=0.5, y=-1.0, z=2.0),
                     angular=ts.types['geometry_msgs/msg/Vector3'](x=0, y=0, z=0)),
                 covariance=np.zeros(36)))
         data = bytes(ts.serialize_cdr(odom, 'nav_msgs/msg/Odometry'))
         assert C.odometry_stamp_position(data) == (3_000_000_007, 1.5, -2.25, 3.0), frame
         be = bytes(ts.serialize_cdr(odom, 'nav_msgs/msg/Odometry', little_endian=False))
         assert C.odometry_stamp_position(be) == (3_000_000_007, 1.5, -2.25, 3.0), frame
+        for d in (data, be):
+            assert C.odometry_pose_twist(d) == (3_000_000_007, (1.5, -2.25, 3.0),
+                                                (0.1, -0.2, 0.3, 0.9274), (0.5, -1.0, 2.0))
     with pytest.raises(ValueError):
         C.odometry_stamp_position(data[:30])
+    with pytest.raises(ValueError):
+        C.odometry_pose_twist(data[:200])
 
 
 def test_server_refuses_bad_address_and_busy_port():
