@@ -162,7 +162,8 @@ def vehicle_entity(model: VehicleModel, t_ns: int, frame_id: str,
                   'size': (2.0 * model.rotor_radius_m, 2.0 * model.rotor_radius_m, 0.01),
                   'bottom_scale': 1.0, 'top_scale': 1.0,
                   'color': rotor_color(volts[i], model.u_max_v)} for i in range(4)]
-    arrows = [{'pose': pose((0.5 * body, 0.0, 0.0)), 'shaft_length': 0.9 * d,
+    # the nose: above the discs and out past their front edge, so the heading reads from afar
+    arrows = [{'pose': pose((0.5 * body, 0.0, 0.03)), 'shaft_length': 1.3 * d,
                'shaft_diameter': 0.05 * d, 'head_length': 0.25 * d, 'head_diameter': 0.14 * d,
                'color': NOSE_RED}]
     texts = [{'pose': pose(hubs[i] + np.array([0.0, 0.0, 0.08])), 'billboard': True,
