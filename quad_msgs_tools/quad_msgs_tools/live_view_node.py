@@ -191,7 +191,7 @@ class LiveViewNode(Node):
 
         # The readers live on a node no executor spins: the view tick takes their messages, so
         # the cost is paid per tick, not per message callback.
-        self._sampler = Node('live_view_sampler', namespace=self._ns,
+        self._sampler = Node(f'{self.get_name()}_sampler', namespace=self._ns,
                              use_global_arguments=False, enable_rosout=False,
                              start_parameter_services=False, context=self.context)
         self.sources: dict[str, Source] = {}
