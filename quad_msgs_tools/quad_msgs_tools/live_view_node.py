@@ -24,9 +24,10 @@ Subscribes (only to topics that have a publisher; re-checked every ``discovery_p
     are drained on the view tick (a wall-clock timer), so a slow viewer never holds up the
     graph and the cost does not grow with the sim rate. imu (500 Hz) is not read by default.
 Publishes:
-    /diagnostics: every ``diagnostics_period_s`` (wall): OK 'serving ws://...' with the clients,
-        scene rate and messages forwarded; a WARN once per topic with a malformed message
-        (e.g. a NaN pose), which is then not drawn.
+    /diagnostics: every ``diagnostics_period_s`` (wall): OK 'serving ws://...' with the scene
+        rate, the messages forwarded and the pose source; ``<node>: ready`` once, when a pose
+        topic is subscribed (a graph runner's ``wait_ready``); a WARN once per topic with a
+        malformed message (e.g. a NaN pose), which is then not drawn.
 Services: none.
 Parameters (ros2_ws/config/live_view.yaml):
     host (str, '127.0.0.1'): bind address, an IP literal or 'localhost' (loopback by default; a
@@ -195,6 +196,7 @@ class LiveViewNode(Node):
                              use_global_arguments=False, enable_rosout=False,
                              start_parameter_services=False, context=self.context)
         self.sources: dict[str, Source] = {}
+        self.ready = False
         self._resend_static = True
 
         # scene inputs (latest values)
@@ -270,6 +272,11 @@ class LiveViewNode(Node):
             self.sources[topic] = Source(topic, msgtype, sub, channel, sampled,
                                          qos.durability == DurabilityPolicy.TRANSIENT_LOCAL,
                                          roles)
+            if not self.ready and any(r == 'pose' for r, _ in roles):
+                # as the recorder does: a graph runner may wait for this before sim time runs
+                self.ready = True
+                self.diag.report(OK, 'ready', name='ready', url=self.url, pose=topic)
+                self.get_logger().info(f'ready: {self.url}, pose from {topic}')
             self.get_logger().info(f'{topic} [{msgtype}]' + (' forwarded' if channel else '')
                                    + (' (sampled)' if sampled and channel else '')
                                    + (f', drawn as {[r for r, _ in roles]}' if roles else ''))

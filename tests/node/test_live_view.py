@@ -260,6 +260,12 @@ def test_replay_into_the_view(procs, node_logs, ros_env, tmp_path):
     wps = [e for e in ents if e.id == 'waypoints' and e.spheres]
     assert wps and [s.pose.position.x for s in wps[-1].spheres] == [0, 3, 3]
     assert [e for e in ents if e.id == 'vehicle'][-1].texts[-1].text == 'TRAJECTORY'
+    # ready (for a graph runner's wait_ready) once the pose topic is subscribed; seen here on
+    # the forwarded /diagnostics
+    statuses = [st for _l, d, _w in client.received('/diagnostics')
+                for st in client.decode('/diagnostics', d).status]
+    assert any(st.name == '/quad/live_view: ready' for st in statuses), [
+        st.name for st in statuses]
 
 
 def test_bad_port_and_bind_address_are_refused(node_logs, ros_env):
