@@ -94,7 +94,8 @@ def test_live_view_serves_the_flying_vehicle(procs, node_logs, ros_env):
         mode = probe.node.create_publisher(String, '/quad/mode', qos.LATCHED)
         plan = probe.node.create_publisher(Path, '/quad/planned_path', qos.LATCHED)
         # height, position and live_view read position_ref
-        assert probe.wait_for_subscribers(ref, 60.0, count=3), [p.output()[-800:] for p in procs]
+        # (a cold numba/design cache makes the layers configure for ~60 s on a loaded machine)
+        assert probe.wait_for_subscribers(ref, 180.0, count=3), [p.output()[-800:] for p in procs]
         assert probe.spin_until(lambda: len(odom_raw) > 20, 60.0)
         first = deserialize_message(odom_raw[-1], Odometry)
         stamp = first.header.stamp
