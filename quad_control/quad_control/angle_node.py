@@ -17,7 +17,7 @@ Publishes
 Lifecycle: managed (quad_msgs_tools.lifecycle); configure loads the design (cache), builds the
 mixer and the cascade and runs one warm-up update; active + enabled: it commands the motors.
 Parameters (ros2_ws/config/control.yaml)
-    autostart, vehicle.preset, enabled_at_start, state_timeout_s, reference_timeout_s
+    autostart, vehicle_file, enabled_at_start, state_timeout_s, reference_timeout_s
     (layer_node.py)
     max_attitude_ref_rad      references tilting more than this are refused (held: last good);
                               accepted ones are clamped to the paper's +-8 deg by the cascade

@@ -14,7 +14,7 @@ Publishes
 Lifecycle: managed (quad_msgs_tools.lifecycle); configure loads the design (cache) and builds
 the automaton; active + enabled: it commands the collective.
 Parameters (ros2_ws/config/control.yaml)
-    autostart, vehicle.preset, enabled_at_start, state_timeout_s, reference_timeout_s, envelope.* (layer_node)
+    autostart, vehicle_file, enabled_at_start, state_timeout_s, reference_timeout_s, envelope.* (layer_node)
     tilt_compensation   divide the collective by cos(roll) cos(theta)
 
 With no reference yet the layer holds the height it had when enabled. The integrator is never

@@ -17,12 +17,11 @@ from std_msgs.msg import Bool
 
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose
-from quad_msgs_tools.lifecycle import ManagedNode
+from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
 from quad_msgs_tools.node_utils import check_envelope, Param
 
 COMMON_PARAMS = [
-    Param('vehicle.preset', 'os4', 'Vehicle parameter set the gains are designed for',
-          read_only=True, choices=('os4', 'hummingbird')),
+    VEHICLE_FILE,
     Param('enabled_at_start', False, 'Layer enabled before the executive says so',
           read_only=True),
     Param('state_timeout_s', 0.1, 'State input older than this (sim) is stale [s]', min=0.005,
@@ -63,13 +62,12 @@ class LayerNode(ManagedNode):
         return COMMON_PARAMS + list(cls.EXTRA_PARAMS)
 
     def configure(self) -> None:
-        from quad_plant.core import params as vehicle_sets
-        self.vehicle = getattr(vehicle_sets, f'{self.cfg["vehicle.preset"]}_params')()
+        self.vehicle = self.load_vehicle()
         self.design = load_design(self.vehicle, self.progress)
         self.enabled = bool(self.cfg['enabled_at_start'])
         self.sub(Bool, topics.enable_topic(self.LAYER), self._on_enable, qos.LATCHED)
         self.configure_layer()
-        self.get_logger().info(f'{self.LAYER} layer configured ({self.cfg["vehicle.preset"]} '
+        self.get_logger().info(f'{self.LAYER} layer configured ({self.vehicle_info.name} '
                                f'design, {"enabled" if self.enabled else "disabled"})')
 
     def configure_layer(self) -> None:

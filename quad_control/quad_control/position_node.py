@@ -13,7 +13,7 @@ Publishes
 Lifecycle: managed (quad_msgs_tools.lifecycle); configure loads the design (cache) and builds
 the PDT1; active + enabled: it commands the attitude.
 Parameters (ros2_ws/config/control.yaml)
-    autostart, vehicle.preset, enabled_at_start, state_timeout_s, reference_timeout_s, envelope.* (layer_node)
+    autostart, vehicle_file, enabled_at_start, state_timeout_s, reference_timeout_s, envelope.* (layer_node)
 
 With no reference yet the layer holds the position and yaw it had when enabled. The derivative
 filter restarts at the measured position on every enable (no derivative kick).

@@ -52,6 +52,7 @@ from quad_msgs_tools.testing import NodeProcess, node_argv
 REPO = Path(__file__).resolve().parents[2]
 WS = REPO / 'ros2_ws'
 COMMON_PARAMS = ('use_sim_time',)
+VEHICLE_KEY = 'vehicle'    # --set vehicle.FIELD=VALUE overrides a field of the run's vehicle
 DEFAULT_STARTUP_TIMEOUT_S = 300.0
 
 
@@ -152,6 +153,8 @@ def check_overrides(spec: dict, overrides: dict[str, dict]) -> None:
     """Every ``--set NODE.PARAM`` names a node of the graph and a parameter it declares."""
     by_name = {n['name']: n for n in spec['nodes']}
     for node, params in overrides.items():
+        if node == VEHICLE_KEY:
+            continue                  # vehicle.FIELD: checked with the vehicle file
         if node not in by_name:
             raise GraphError(f'--set {node}.{next(iter(params))}: no node {node!r} in the graph '
                              f'(nodes: {", ".join(by_name)})')
@@ -183,6 +186,23 @@ def resolve_scenario(path_str: str) -> Path:
     return p.resolve()
 
 
+def resolve_vehicle(spec: dict, overrides: dict[str, dict], vehicle: str | None):
+    """The run's one vehicle: ``--vehicle`` or the graph file's ``vehicle`` (default os4), with
+    the graph file's ``vehicle_overrides`` and ``--set vehicle.FIELD=VALUE`` on top.
+
+    Raises:
+        GraphError: the file is missing or invalid, or an override is refused (named).
+    """
+    from quad_plant.core.vehicle_file import load_vehicle, VehicleFileError
+    name = vehicle or spec.get('vehicle') or ''
+    over = dict(spec.get('vehicle_overrides') or {})
+    over.update(overrides.get(VEHICLE_KEY, {}))
+    try:
+        return load_vehicle(name or None, over)
+    except VehicleFileError as exc:
+        raise GraphError(str(exc)) from None
+
+
 def prepare(spec: dict, overrides: dict[str, dict]) -> tuple[list[str], list[str]]:
     """Mark managed nodes (autostart false, hold_sim_time, wait_for_nodes); return the managed
     names in activation order and the standalone nodes the run waits to be ready."""
@@ -197,6 +217,8 @@ def prepare(spec: dict, overrides: dict[str, dict]) -> tuple[list[str], list[str
             extra['hold_sim_time'] = True
         if 'wait_for_nodes' in names and managed:
             extra['wait_for_nodes'] = list(managed)
+        if 'vehicle_file' in names and spec.get('_vehicle_file'):
+            extra['vehicle_file'] = spec['_vehicle_file']
         n['_managed_set'] = extra
     return managed, waits
 
@@ -515,6 +537,9 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
     ap = argparse.ArgumentParser(prog='run_graph', description=__doc__.splitlines()[0])
     ap.add_argument('--graph', default=str(WS / 'config' / 'graph.yaml'))
     ap.add_argument('--scenario', help='fly this scenario file (replaces the graph\'s)')
+    ap.add_argument('--vehicle', help='the vehicle file (a name such as os4 or a path; '
+                    'replaces the graph file\'s "vehicle"); --set vehicle.FIELD=VALUE '
+                    'overrides one of its fields')
     ap.add_argument('--run-dir', help='output folder (default ros2_ws/bags/<name>_<time>)')
     ap.add_argument('--composed', action='store_true',
                     help='flight nodes in one process with one executor')
@@ -535,6 +560,7 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
             overrides.setdefault(spec['driver'], {})['scenario_file'] = str(path)
             spec['name'] = path.stem
         check_overrides(spec, overrides)
+        vehicle = resolve_vehicle(spec, overrides, args.vehicle)
     except GraphError as exc:
         print(f'ERROR: {exc}', file=sys.stderr)
         return RunResult(2, str(exc))
@@ -542,6 +568,10 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
     run_dir = Path(args.run_dir) if args.run_dir else \
         WS / 'bags' / f'{spec.get("name", Path(args.graph).stem)}_{stamp}'
     run_dir.mkdir(parents=True, exist_ok=True)
+    from quad_plant.core.vehicle_file import dump_vehicle
+    vfile = run_dir / 'vehicle.yaml'        # the exact vehicle flown, next to the bag
+    vfile.write_text(dump_vehicle(vehicle))
+    spec['_vehicle_file'] = str(vfile)
     startup = args.startup_timeout if args.startup_timeout is not None else \
         float(spec.get('startup_timeout_s', DEFAULT_STARTUP_TIMEOUT_S))
     gr = GraphRun(spec, run_dir, overrides, args.composed, startup, args.timeout)
@@ -550,6 +580,7 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
         gr.stop_sig = signum
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     gr.say(f'run folder {run_dir}')
+    gr.say(f'vehicle {vehicle.name} ({vehicle.path}, hash {vehicle.hash}) -> {vfile}')
     cause = ''
     try:
         for n, p in gr.procs:

@@ -58,6 +58,10 @@ STATE_LABELS = {StateMsg.PRIMARY_STATE_UNKNOWN: 'unknown',
 #: Status name suffix of the lifecycle reports on /diagnostics (``<node fqn>: lifecycle``).
 DIAG_NAME = 'lifecycle'
 
+VEHICLE_FILE = Param('vehicle_file', '', 'Vehicle description file (a name on the vehicle search '
+                     'path, e.g. os4, or a path); empty: os4. The graph runner passes one file '
+                     'to every node', read_only=True)
+
 AUTOSTART = Param('autostart', True,
                   'Configure and activate at start (a node started by hand); the graph runner '
                   'sets false and drives the lifecycle', read_only=True)
@@ -199,6 +203,52 @@ class ManagedNode(LifecycleNode):
                 pass
         self._entities.clear()
 
+    # --- one vehicle for the whole graph -----------------------------------------------------
+    def load_vehicle(self):
+        """The vehicle of the ``vehicle_file`` parameter (quad_plant.core.vehicle_file), and a
+        subscription to the plant's latched ``vehicle``: a node whose vehicle differs from the
+        plant's refuses to activate, naming the fields (call in configure).
+
+        Raises:
+            ConfigError: the file is missing or invalid (named).
+        """
+        from std_msgs.msg import String  # noqa: PLC0415
+        from quad_msgs_tools import qos, topics  # noqa: PLC0415
+        from quad_plant.core.vehicle_file import load_vehicle, VehicleFileError  # noqa: PLC0415
+        try:
+            vf = load_vehicle(self.cfg['vehicle_file'] or None)
+        except VehicleFileError as exc:
+            raise ConfigError(f"parameter 'vehicle_file': {exc}") from None
+        self.vehicle_info = vf
+        self._plant_vehicle: str | None = None
+        self.sub(String, topics.VEHICLE, self._on_plant_vehicle, qos.LATCHED)
+        return vf.params
+
+    def _vehicle_mismatch(self) -> str:
+        """'' when this node's vehicle is the plant's (or the plant's is not known yet)."""
+        info = getattr(self, 'vehicle_info', None)
+        plant_text = getattr(self, '_plant_vehicle', None)   # None: not a vehicle checker
+        if info is None or not plant_text:
+            return ''
+        from quad_plant.core.vehicle_file import params_from_dump, vehicle_diff  # noqa: PLC0415
+        try:
+            plant = params_from_dump(plant_text)
+        except Exception as exc:  # noqa: BLE001 - a malformed vehicle message
+            return f'the plant\'s vehicle message is unreadable: {exc}'
+        diff = vehicle_diff(info.params, plant)
+        if not diff:
+            return ''
+        return (f'vehicle differs from the plant\'s ({info.path.name} here): '
+                + '; '.join(f'{d} (here vs plant)' for d in diff))
+
+    def _on_plant_vehicle(self, msg) -> None:
+        self._plant_vehicle = msg.data
+        why = self._vehicle_mismatch()
+        if why and self.active:
+            self.get_logger().error(why)
+            self.diag.report(ERROR, why, name=DIAG_NAME)
+            self.trigger_deactivate()
+
     # --- the lifecycle transitions ---------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         t0 = time.monotonic()
@@ -228,6 +278,11 @@ class ManagedNode(LifecycleNode):
         return FAILURE
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        why = self._vehicle_mismatch()
+        if why:
+            self.get_logger().error(f'activate refused: {why}')
+            self.diag.report(ERROR, f'activate failed: {why}', name=DIAG_NAME)
+            return FAILURE
         ret = super().on_activate(state)        # enables the lifecycle publishers
         if ret != SUCCESS:
             return ret

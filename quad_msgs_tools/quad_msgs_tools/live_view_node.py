@@ -42,7 +42,8 @@ Parameters (ros2_ws/config/live_view.yaml):
     pose_topics (str[], [ground_truth/odom, odom]): the true pose, first one with data wins.
     queue_depth (int, 50): per-topic reader depth between ticks.
     discovery_period_s (float, 1.0), diagnostics_period_s (float, 1.0).
-    vehicle.preset (str, 'os4'): the vehicle drawn (hub positions, rotor radius, U_max).
+    vehicle_file (str, ''): the vehicle drawn (hub positions, rotor radius, U_max): a vehicle
+        file name or path (quad_plant.core.vehicle_file; the graph runner passes the run's).
     use_sim_time (bool): true as every node (stamps and server time are sim time).
 
 Exits 0 on SIGINT/SIGTERM, 2 on a refused parameter (the message names it).
@@ -67,6 +68,7 @@ from quad_msgs_tools.diagnostics import DiagnosticsReporter, OK, WARN
 from quad_msgs_tools.live import cdr
 from quad_msgs_tools.live import channels as C
 from quad_msgs_tools.live import foxglove_out as F
+from quad_msgs_tools.lifecycle import VEHICLE_FILE
 from quad_msgs_tools.node_utils import (ConfigError, declare_parameters, Param, run_node,
                                         stop_requested)
 
@@ -96,8 +98,7 @@ PARAMS = (
           min=0.1, max=60.0, read_only=True),
     Param('diagnostics_period_s', 1.0, 'period of the /diagnostics status (wall)', min=0.1,
           max=60.0, read_only=True),
-    Param('vehicle.preset', 'os4', 'vehicle parameter set drawn', read_only=True,
-          choices=('os4', 'hummingbird')),
+    VEHICLE_FILE,
 )
 
 ODOMETRY = 'nav_msgs/msg/Odometry'
@@ -173,9 +174,12 @@ class LiveViewNode(Node):
             self._roles.setdefault(self.resolve_topic_name(t), []).append((role, 0))
         self._wanted = sorted(self._forward | set(self._roles))
 
-        import quad_plant.core.params as vehicle_sets
-        self.model = S.VehicleModel.from_params(
-            getattr(vehicle_sets, f'{p["vehicle.preset"]}_params')())
+        from quad_plant.core.vehicle_file import load_vehicle, VehicleFileError
+        try:
+            self.model = S.VehicleModel.from_params(load_vehicle(p['vehicle_file'] or None)
+                                                    .params)
+        except VehicleFileError as exc:
+            raise ConfigError(f"parameter 'vehicle_file': {exc}") from None
         self.trail = S.Trail(length_s=p['trail_length_s'], min_spacing_m=p['trail_spacing_m'],
                              max_points=p['trail_max_points'])
 

@@ -22,6 +22,8 @@ MODE = 'mode'
 GOAL_POSE = 'goal_pose'
 WAYPOINTS = 'waypoints'
 PLANNED_PATH = 'planned_path'
+#: the plant's vehicle description (std_msgs/String, latched): every node checks its own
+VEHICLE = 'vehicle'
 
 # Layers switched by the executive: '<layer>/enable' (std_msgs/Bool) and '<layer>/state'.
 LAYERS = ('angle', 'height', 'position', 'navigation', 'looping')
@@ -55,6 +57,6 @@ BODY_FRAME = 'base_link'
 # Every topic a flight produces under the namespace, for the recorder's default list.
 QUAD_TOPICS = (
     ODOM, IMU, ROTOR_STATE, MOTOR_CMD, THRUST_CMD, ATTITUDE_CMD, POSITION_REF, VELOCITY_REF,
-    MODE, GOAL_POSE, WAYPOINTS, PLANNED_PATH,
+    MODE, GOAL_POSE, WAYPOINTS, PLANNED_PATH, VEHICLE,
     *(enable_topic(x) for x in LAYERS), *(state_topic(x) for x in LAYERS),
 )

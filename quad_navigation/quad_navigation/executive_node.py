@@ -45,7 +45,7 @@ Calls
 Services (std_srvs/Trigger; success=false + the reason when refused, mode unchanged)
     takeoff, land, flip, execute_mission, set_mode_position, set_mode_fly_by_wire, failsafe
 Parameters (ros2_ws/config/navigation.yaml)
-    vehicle.preset, takeoff_nodes, rate_hz, odom_timeout_s, takeoff_height_m, takeoff_tolerance_m,
+    vehicle_file, takeoff_nodes, rate_hz, odom_timeout_s, takeoff_height_m, takeoff_tolerance_m,
     safe_altitude_m, land_rate_m_s, landed_height_m, landed_speed_m_s, landed_hold_s,
     envelope.xy_max_m, envelope.z_min_m, envelope.z_max_m, ref_republish_period_s,
     mission_start_tolerance_m, loop_arm_timeout_s, loop_timeout_s, failsafe_thrust_fraction,
@@ -67,7 +67,7 @@ from std_srvs.srv import Trigger
 
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose, pose_msg
-from quad_msgs_tools.lifecycle import ManagedNode, STATE_LABELS
+from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE, STATE_LABELS
 from quad_msgs_tools.node_utils import check_envelope, Param, run_node
 from quad_navigation.core.executive import Event, LAYERS, PositionRequest
 from quad_navigation.core.executive_controller import (ExecutiveConfig, ExecutiveController,
@@ -79,8 +79,7 @@ _LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
            'ERROR': DiagnosticStatus.ERROR}
 
 _PARAMS = [
-    Param('vehicle.preset', 'os4', 'Vehicle set (mass for the last-resort thrust)',
-          read_only=True, choices=('os4', 'hummingbird')),
+    VEHICLE_FILE,
     Param('takeoff_nodes', ['angle_controller', 'height_controller', 'position_controller'],
           'Managed nodes that must be active (lifecycle) before a take-off', read_only=True),
     Param('rate_hz', 50.0, 'Executive tick rate, sim time [Hz]', min=5.0, max=200.0,
@@ -146,8 +145,7 @@ class ExecutiveNode(ManagedNode):
 
     def configure(self) -> None:
         c = self.cfg
-        from quad_plant.core import params as vehicle_sets
-        vehicle = getattr(vehicle_sets, f'{c["vehicle.preset"]}_params')()
+        vehicle = self.load_vehicle()
         fbw_cfg = FlyByWireConfig(
             k_v_rad_per_m_s=c['fbw.k_v_rad_per_m_s'], v_max_m_s=c['fbw.v_max_m_s'],
             deadband=c['joy.deadband'], scale_x=c['joy.scale_pitch'],

@@ -25,12 +25,12 @@ Publishes
                                                    RECOVERED, REFUSED: <reason>
     /diagnostics       request result, every state change, abort, the loop summary
 Parameters (ros2_ws/config/navigation.yaml)
-    vehicle.preset, flip_rate_rad_s, thrust_max_n, tau1_lag_factor, tau1_s (0 = computed),
+    vehicle_file, flip_rate_rad_s, thrust_max_n, tau1_lag_factor, tau1_s (0 = computed),
     safe_altitude_m, trigger_climb_rate_m_s, lift_off_timeout_s, rotation_timeout_s,
     level_tilt_deg, level_rate_rad_s
 
 tau_1 = Omega_flip I_yy / (sqrt(2) D T_max) + lag_factor tau_m (MODEL_SPEC 6.9, the [PROP]
-motor-lag correction), from the vehicle parameters of ``vehicle.preset``.
+motor-lag correction), from the vehicle of ``vehicle_file``.
 """
 import math
 
@@ -42,7 +42,7 @@ from std_msgs.msg import Bool, String
 
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import motor_cmd_msg, quat_from_msg, stamp_to_ns
-from quad_msgs_tools.lifecycle import ManagedNode
+from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
 from quad_msgs_tools.node_utils import Param, run_node
 from quad_navigation.core.looping import LoopingConfig, LoopingController, tau1_with_lag
 from quad_navigation.node_common import OdomSample, parse_odom
@@ -52,8 +52,7 @@ _LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
            'ERROR': DiagnosticStatus.ERROR}
 
 _PARAMS = [
-    Param('vehicle.preset', 'os4', 'Vehicle set tau_1 is computed from', read_only=True,
-          choices=('os4', 'hummingbird')),
+    VEHICLE_FILE,
     Param('flip_rate_rad_s', 4.0 * math.pi, 'Target flip rate Omega_flip [rad/s]', min=1.0,
           max=50.0),
     Param('thrust_max_n', 3.95, 'Rotor thrust at U_max climbing at 2.6 m/s [N] (MODEL_SPEC 5)',
@@ -84,9 +83,8 @@ class LoopingNode(ManagedNode):
 
     def configure(self) -> None:
         c = self.cfg
-        from quad_plant.core import params as vehicle_sets
         from quad_plant.core.trim import hover_trim, propulsion_linearization
-        v = getattr(vehicle_sets, f'{c["vehicle.preset"]}_params')()
+        v = self.load_vehicle()
         tau_m = propulsion_linearization(v).motor_time_constant_s
         self.hover_v = hover_trim(v).voltage_v
         tau1 = c['tau1_s'] or tau1_with_lag(c['flip_rate_rad_s'], v.inertia_yy_kg_m2,

@@ -13,13 +13,16 @@ Publishes
                                                     twist in ``base_link``
     rotor_state          sensor_msgs/JointState     ``odom_rate_hz``: velocity = Omega [rad/s],
                                                     effort = motor current [A]
+    vehicle              std_msgs/String (latched)  the vehicle flown: a complete vehicle file
+                                                    with its hash (every node checks its own)
     /diagnostics         diagnostic_msgs/DiagnosticArray: refused/clamped commands, command
                          timeout (motors off), loop latency p50/p99, achieved real-time factor,
                          electrical energy per rotor
 Subscribes
     motor_cmd            sensor_msgs/JointState     effort = voltage [V] for rotor_1..rotor_4
 Parameters (ros2_ws/config/plant.yaml; all read-only after start)
-    vehicle.preset (os4|hummingbird) and vehicle.<field> overrides of VehicleParams
+    vehicle_file                 the vehicle description (ros2_ws/config/vehicles/*.yaml, by
+                                 name or path); published on ``vehicle`` for the other nodes
     initial.position_m [x, y, z], initial.yaw_rad, initial.rotors_at_hover
     rotor_scale [k1..k4]         static-characteristic scale per rotor (imbalance, paper 5.3)
     effects.<name>               ground_effect, descent_effects, body_drag, hub_forces,
@@ -48,37 +51,20 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
 from sensor_msgs.msg import Imu, JointState
 
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import ns_to_stamp, parse_motor_cmd, quat_to_msg, stamp_to_ns
-from quad_msgs_tools.lifecycle import ManagedNode
+from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
 from quad_msgs_tools.node_utils import ConfigError, Param, run_node, stop_requested
 from quad_plant.core import state as st
-from quad_plant.core.params import Effects, VehicleParams, hummingbird_params, os4_params
+from quad_plant.core.params import Effects
 from quad_plant.core.plant import Plant
-
-PRESETS = {'os4': os4_params, 'hummingbird': hummingbird_params}
 
 
 def _params_spec() -> list[Param]:
-    base = os4_params()
-    spec = [Param('vehicle.preset', 'os4', 'Vehicle parameter set (MODEL_SPEC 5)',
-                  read_only=True, choices=tuple(PRESETS))]
-    for f in dataclasses.fields(VehicleParams):
-        if f.name == 'configuration':
-            spec.append(Param('vehicle.configuration', '', "'x' or '+' ('' = preset)",
-                              read_only=True, choices=('', 'x', '+')))
-            continue
-        value = getattr(base, f.name)
-        if isinstance(value, int):
-            spec.append(Param(f'vehicle.{f.name}', 0, f'{f.name} override (0 = preset)',
-                              min=0, max=16, read_only=True))
-        else:
-            # -1.0 means "take the preset value"; a given value is validated by VehicleParams.
-            spec.append(Param(f'vehicle.{f.name}', -1.0,
-                              f'{f.name} override in SI units (-1 = preset value)',
-                              min=-1.0, max=1e6, read_only=True))
+    spec = [VEHICLE_FILE]
     spec += [
         Param('initial.position_m', [0.0, 0.0, 0.0], 'Initial CoG position, world ENU [m]',
               read_only=True),
@@ -138,7 +124,13 @@ class PlantSim(ManagedNode):
 
     def configure(self) -> None:
         v = self.cfg
-        self.params = self._vehicle(v)
+        from quad_plant.core.vehicle_file import dump_vehicle, load_vehicle, VehicleFileError
+        try:
+            self.vehicle_info = load_vehicle(v['vehicle_file'] or None)
+        except VehicleFileError as exc:
+            raise ConfigError(f"parameter 'vehicle_file': {exc}") from None
+        self.params = self.vehicle_info.params
+        self.vehicle_text = dump_vehicle(self.vehicle_info)
         try:
             effects = Effects(**{f.name: bool(v[f'effects.{f.name}'])
                                  for f in dataclasses.fields(Effects)})
@@ -182,35 +174,18 @@ class PlantSim(ManagedNode):
         self.pub_imu = self.pub(Imu, topics.IMU, qos.SENSOR)
         self.pub_odom = self.pub(Odometry, topics.ODOM, qos.SENSOR_PUB)
         self.pub_rotor = self.pub(JointState, topics.ROTOR_STATE, qos.SENSOR_PUB)
+        self.pub_vehicle = self.pub(String, topics.VEHICLE, qos.LATCHED)
         self.sub(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.COMMAND)
         self.get_logger().info(
-            f'plant_sim: {v["vehicle.preset"]} set, hover at {self._hover_v():.3f} V, '
+            f'plant_sim: vehicle {self.vehicle_info.name} ({self.vehicle_info.path}, hash '
+            f'{self.vehicle_info.hash}), hover at {self._hover_v():.3f} V, '
             f'rtf {self.rtf:g}, dt {self.dt_s * 1e3:g} ms, start {pos}')
 
     def activate(self) -> None:
+        self.pub_vehicle.publish(String(data=self.vehicle_text))
         self._publish_clock()
         self._publish_imu()
         self._publish_odom()
-
-    # --- configuration -------------------------------------------------------------------
-    def _vehicle(self, v) -> VehicleParams:
-        base = PRESETS[v['vehicle.preset']]()
-        over = {}
-        for f in dataclasses.fields(VehicleParams):
-            val = v[f'vehicle.{f.name}']
-            if f.name == 'configuration':
-                if val:
-                    over[f.name] = val
-            elif isinstance(val, int) and not isinstance(val, bool) and f.type in (int, 'int'):
-                if val > 0:
-                    over[f.name] = int(val)
-            elif float(val) != -1.0:
-                over[f.name] = float(val)
-        try:
-            return dataclasses.replace(base, **over)
-        except ValueError as exc:
-            field, _, why = str(exc).partition(':')
-            raise ConfigError(f"parameter 'vehicle.{field}':{why}") from None
 
     def _hover_v(self) -> float:
         from quad_plant.core.trim import hover_trim
@@ -418,7 +393,8 @@ class PlantSim(ManagedNode):
             clamped=self.counts['clamped'], timeouts=self.counts['timeouts'],
             energy_j_total=float(np.sum(energy)),
             **{f'energy_j_rotor_{i + 1}': float(e) for i, e in enumerate(energy)},
-            z_m=float(self.x[2]))
+            z_m=float(self.x[2]), vehicle=self.vehicle_info.name,
+            vehicle_hash=self.vehicle_info.hash)
         self.diag.publish_periodic()
 
 

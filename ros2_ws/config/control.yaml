@@ -3,7 +3,6 @@
 /**/angle_controller:
   ros__parameters:
     use_sim_time: true
-    vehicle.preset: os4
     enabled_at_start: false          # the executive enables the layers
     state_timeout_s: 0.05            # no imu for 50 ms (sim) -> safe level descent
     reference_timeout_s: 1.0
@@ -14,7 +13,6 @@
 /**/height_controller:
   ros__parameters:
     use_sim_time: true
-    vehicle.preset: os4
     enabled_at_start: false
     state_timeout_s: 0.1
     reference_timeout_s: 1000000.0   # position_ref is published on change only
@@ -25,7 +23,6 @@
 /**/position_controller:
   ros__parameters:
     use_sim_time: true
-    vehicle.preset: os4
     enabled_at_start: false
     state_timeout_s: 0.1
     reference_timeout_s: 1000000.0

@@ -8,6 +8,10 @@
 # Fly another timetable with: ros2_ws/scripts/fly.sh --scenario FILE
 name: default_mission
 namespace: /quad
+# the one vehicle of the run (ros2_ws/config/vehicles/<name>.yaml or a path): the runner writes
+# the complete file next to the bag and passes it to every node as vehicle_file
+vehicle: os4
+# vehicle_overrides: {mass_kg: 0.6}      # fields changed for this run (validated)
 driver: scenario
 startup_timeout_s: 300.0
 nodes:

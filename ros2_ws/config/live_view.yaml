@@ -17,4 +17,3 @@
     queue_depth: 50
     discovery_period_s: 1.0
     diagnostics_period_s: 1.0
-    vehicle.preset: os4

@@ -12,7 +12,6 @@
 /**/executive:
   ros__parameters:
     use_sim_time: true
-    vehicle.preset: os4
     rate_hz: 50.0
     odom_timeout_s: 0.2            # no odom for 0.2 s (sim) -> STALE_STATE -> FAILSAFE
     takeoff_height_m: 1.0
@@ -72,7 +71,6 @@
 /**/looping:
   ros__parameters:
     use_sim_time: true
-    vehicle.preset: os4
     flip_rate_rad_s: 12.566370614359172   # 4 pi (720 deg/s)
     thrust_max_n: 3.95             # N, 12 V climbing at 2.6 m/s (MODEL_SPEC 5)
     tau1_lag_factor: 0.5           # tau_1 = analytic + 0.5 tau_m

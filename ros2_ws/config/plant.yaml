@@ -1,14 +1,11 @@
 # plant_sim parameters (quad_plant/quad_plant/plant_node.py has the full card).
-# Vehicle: a preset from MODEL_SPEC section 5 plus optional per-field overrides in SI units
-# (-1.0 = take the preset's value). Every value is validated at start; a bad one is refused
-# with a message naming the parameter.
+# The vehicle is a vehicle description file (ros2_ws/config/vehicles/<name>.yaml: every field with
+# its unit and source); the graph runner passes the same file to every node (graph file
+# "vehicle:", or fly.sh --vehicle FILE / --set vehicle.FIELD=VALUE). Every value is validated
+# in configure; a bad one is refused with a message naming the parameter or field.
 /**/plant_sim:
   ros__parameters:
     use_sim_time: false          # the plant owns time: it publishes /clock
-    vehicle.preset: os4          # os4 | hummingbird
-    # vehicle.mass_kg: 0.53      # kg
-    # vehicle.inertia_xx_kg_m2: 6.228e-3
-    # vehicle.u_max_v: 12.0      # V, motor supply limit
     initial.position_m: [0.0, 0.0, 0.0]   # world ENU, m (on the ground)
     initial.yaw_rad: 0.0
     initial.rotors_at_hover: false

@@ -169,3 +169,29 @@ def test_configure_activate_deactivate_and_shutdown(managed_graph):
         for name, p in procs.items():
             assert wait_until(lambda p=p: not p.alive(), 30.0), f'{name} still running'
             assert p.proc.returncode == 0, (name, p.output()[-2000:])
+
+
+def test_a_node_whose_vehicle_differs_from_the_plants_is_not_active(node_logs, ros_env):
+    """The plant publishes its vehicle (latched); a layer configured for another vehicle file
+    refuses to activate (or, if the plant's message came after its activation, deactivates
+    itself), naming the fields that differ."""
+    plant = _start('plant_sim', node_logs, ros_env, autostart=True)
+    layer = _start('height_controller', node_logs, ros_env, autostart=False,
+                   vehicle_file='os4_thesis')
+    try:
+        with RosProbe('vehicle_probe') as probe:
+            diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+            vehicle = probe.collect(String, '/quad/vehicle', qos.LATCHED)
+            assert probe.spin_until(lambda: vehicle, 60.0), plant.output()[-2000:]
+            assert 'name: os4' in vehicle[0].data and 'hash:' in vehicle[0].data
+            assert lifecycle_transition(probe, '/quad/height_controller', 'configure',
+                                        120.0) is True
+            probe.spin_for(1.0)     # the latched vehicle reaches the layer
+            assert lifecycle_transition(probe, '/quad/height_controller', 'activate') is False
+            assert lifecycle_state(probe, '/quad/height_controller') == 'inactive'
+            assert probe.spin_until(lambda: any(
+                'vehicle differs' in st.message and 'mass_kg: 0.65 vs 0.53' in st.message
+                for st in _statuses(diags, 'height_controller', 'lifecycle')), 10.0)
+    finally:
+        codes = [p.stop(signal.SIGINT) for p in (plant, layer)]
+    assert codes == [0, 0]

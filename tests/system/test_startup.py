@@ -84,15 +84,27 @@ def test_first_run_on_a_fresh_copy_with_cold_caches(tmp_path, ros_env):
     assert not [n for n, p in pids_started(out).items() if alive(p)], out
 
 
-def test_fly_with_both_cores_busy(tmp_path, ros_env, cpu_burners):
+def test_fly_with_both_cores_busy_and_a_third_vehicle(tmp_path, ros_env, cpu_burners):
+    """Two CPU burners keep both cores busy: the mission still completes. The vehicle is the
+    third vehicle file (os4_thesis: a new vehicle is only a file): the runner passes the one
+    file to every node, which all derive their design from it and agree with the plant."""
     scenario = short_mission_scenario(tmp_path)
     run_dir = tmp_path / 'run'
     res = subprocess.run(['bash', str(FLY), '--scenario', str(scenario), '--run-dir',
-                          str(run_dir), '--set', 'plant_sim.real_time_factor=3.0'],
+                          str(run_dir), '--set', 'plant_sim.real_time_factor=3.0',
+                          '--vehicle', 'os4_thesis'],
                          capture_output=True, text=True, env=ros_env, timeout=900)
     out = res.stdout + res.stderr
     assert res.returncode == 0, out[-5000:]
     _check_flight(run_dir, out)
+    assert 'vehicle os4_thesis' in out
+    from quad_plant.core.vehicle_file import load_vehicle
+    flown = load_vehicle(run_dir / 'vehicle.yaml')
+    assert flown.params == load_vehicle('os4_thesis').params
+    assert 'vehicle os4_thesis' in (run_dir / 'plant_sim.log').read_text()
+    for layer in ('angle', 'height', 'position'):
+        assert 'layer configured (os4_thesis design' in \
+            (run_dir / f'{layer}_controller.log').read_text()
     assert not [n for n, p in pids_started(out).items() if alive(p)], out
 
 

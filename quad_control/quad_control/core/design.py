@@ -34,7 +34,7 @@ interpolated crossings (smooth, so least squares converges); the reported metric
 python-control ``step_info`` on a 1 ms grid. ``control`` is imported only here, never by the
 per-tick classes.
 
-Run ``python -m quad_control.core.design [--params os4|hummingbird]`` to print the design.
+Run ``python -m quad_control.core.design [--vehicle NAME|FILE]`` to print the design.
 """
 from __future__ import annotations
 
@@ -42,7 +42,7 @@ import argparse
 from dataclasses import asdict, dataclass, field
 import math
 import sys
-from typing import Callable, Optional, Tuple
+from typing import Optional, Tuple
 
 import numpy as np
 from scipy import linalg, optimize
@@ -769,13 +769,20 @@ def format_design(d: ControllerDesign) -> str:
 
 
 def main(argv: Optional[list] = None) -> int:
-    """CLI: print the design for a parameter set."""
-    from quad_plant.core import params as params_mod  # noqa: PLC0415
+    """CLI: print the design derived from a vehicle file."""
+    from quad_plant.core.vehicle_file import load_vehicle, VehicleFileError  # noqa: PLC0415
     ap = argparse.ArgumentParser(description='Design layers 1-3 from the vehicle parameters.')
-    ap.add_argument('--params', choices=('os4', 'hummingbird'), default='os4')
+    ap.add_argument('--vehicle', default='os4',
+                    help='a vehicle file: a name on the vehicle search path (os4, hummingbird, '
+                         'os4_thesis, ...) or a path (default os4)')
     args = ap.parse_args(argv)
-    factory: Callable[[], VehicleParams] = getattr(params_mod, f'{args.params}_params')
-    print(format_design(design_controllers(factory())))
+    try:
+        vf = load_vehicle(args.vehicle)
+    except VehicleFileError as exc:
+        print(f'ERROR: {exc}', file=sys.stderr)
+        return 2
+    print(f'vehicle {vf.name} ({vf.path}, hash {vf.hash})')
+    print(format_design(design_controllers(vf.params)))
     return 0
 
 

@@ -3,6 +3,7 @@
 Sources are tagged as in ``MODEL_SPEC.md``: [SRC] public source, [DER] derived, [PROP] proposed.
 """
 from dataclasses import dataclass, fields
+from functools import lru_cache
 import math
 
 __all__ = ['VehicleParams', 'Effects', 'os4_params', 'hummingbird_params']
@@ -150,8 +151,23 @@ class Effects:
         return cls(False, False, False, False, False, False)
 
 
+def _preset(name: str, configuration: str) -> VehicleParams:
+    """A vehicle file by name (ros2_ws/config/vehicles/<name>.yaml), in a configuration."""
+    from dataclasses import replace  # noqa: PLC0415
+    p = _loaded(name)
+    return p if p.configuration == configuration else replace(p, configuration=configuration)
+
+
+@lru_cache(maxsize=None)
+def _loaded(name: str) -> VehicleParams:
+    from .vehicle_file import load_vehicle  # noqa: PLC0415
+    return load_vehicle(name).params
+
+
 def os4_params(configuration: str = 'x') -> VehicleParams:
-    """Return the recommended OS4 (EPFL, Bouabdallah) set of MODEL_SPEC section 5.
+    """The recommended OS4 (EPFL, Bouabdallah) set of MODEL_SPEC section 5, read from its
+    vehicle file ``ros2_ws/config/vehicles/os4.yaml`` (the one source of its values and their
+    source tags).
 
     Args:
         configuration: 'x' (default, MODEL_SPEC section 1) or '+'.
@@ -159,11 +175,12 @@ def os4_params(configuration: str = 'x') -> VehicleParams:
     Returns:
         VehicleParams with m 0.53 kg, D 0.232 m, hover at u_H = 5.209 V (MODEL_SPEC 4.2).
     """
-    return VehicleParams(configuration=configuration)
+    return _preset('os4', configuration)
 
 
 def hummingbird_params(configuration: str = 'x') -> VehicleParams:
-    """Return the AscTec Hummingbird alternative set (MODEL_SPEC section 5, RotorPy values).
+    """The AscTec Hummingbird alternative set (MODEL_SPEC section 5, RotorPy values), read from
+    ``ros2_ws/config/vehicles/hummingbird.yaml``.
 
     [SRC RotorPy hummingbird_params.py]: m 0.5 kg, I (3.65, 3.68, 7.03)e-3 kg m^2, D 0.17 m,
     R 0.10 m, k_T 5.57e-6 N/(rad/s)^2 (hover Omega_H = sqrt(m g / (4 k_T)) = 469.1 rad/s),
@@ -182,34 +199,4 @@ def hummingbird_params(configuration: str = 'x') -> VehicleParams:
     voltage of about 6.0 V (half of U_max, thrust-to-weight ~3.4 at 12 V) and a linearised motor
     time constant of about 5.6 ms, close to RotorPy's 5 ms.
     """
-    return VehicleParams(
-        mass_kg=0.5,                    # kg [SRC RotorPy]
-        arm_length_m=0.17,              # m [SRC RotorPy]
-        inertia_xx_kg_m2=3.65e-3,       # kg m^2 [SRC RotorPy]
-        inertia_yy_kg_m2=3.68e-3,       # kg m^2 [SRC RotorPy]
-        inertia_zz_kg_m2=7.03e-3,       # kg m^2 [SRC RotorPy]
-        n_blades=2,                     # - [PROP]
-        rotor_radius_m=0.10,            # m [SRC RotorPy]
-        chord_m=0.1 * math.pi * 0.10 / 2,  # m, sigma = 0.1 [PROP MODEL_SPEC 5]
-        theta0_rad=_HUMMINGBIRD_THETA0_RAD,  # rad, back-solved from k_T at hover [PROP]
-        theta_tw_rad=0.045,             # rad [PROP, as OS4]
-        lift_slope_per_rad=5.7,         # 1/rad [PROP MODEL_SPEC 5]
-        profile_drag_coeff=0.05,        # - [PROP MODEL_SPEC 5]
-        air_density_kg_m3=1.293,        # kg/m^3 [as OS4]
-        body_drag_coeff=1.0,            # -, with A_c 0.005: c_D ~ 3e-3 N/(m/s)^2 [PROP]
-        body_area_m2=0.005,             # m^2 [PROP]
-        rotor_inertia_kg_m2=3.0e-6,     # kg m^2 [PROP, gives tau_m ~ 5.6 ms]
-        motor_km_nm_per_a=1.2e-2,       # N m/A [PROP]
-        motor_resistance_ohm=0.3,       # Ohm [PROP]
-        gear_ratio=1.0,                 # - direct drive [PROP]
-        gear_efficiency=1.0,            # - [PROP]
-        u_max_v=12.0,                   # V [PROP]
-        rotor_height_m=0.0,             # m [PROP]
-        gravity_m_s2=9.806,             # m/s^2
-        configuration=configuration,
-    )
-
-
-# theta0 back-solved offline with quad_plant.core.trim (BET + Glauert at Omega_H = 469.1 rad/s,
-# T = 1.2258 N = k_T Omega_H^2); tests/unit/quad_plant/test_plant_params.py re-checks it.
-_HUMMINGBIRD_THETA0_RAD = 0.30229
+    return _preset('hummingbird', configuration)

@@ -192,3 +192,20 @@ def test_identified_model_changes_with_the_plant(os4):
     assert m1.roll.gain_rad_s2_per_v == pytest.approx(m0.roll.gain_rad_s2_per_v, rel=1e-6)
     with pytest.raises(ValueError):
         D.linear_models(os4, rate_model='guess')
+
+
+def test_third_vehicle_file_gets_its_own_design_and_hovers():
+    """A new vehicle is a new file: the OS4 thesis variant (heavier) designs and flies."""
+    from quad_control.core.batch import BatchRunner
+    from quad_control.core.design_cache import cached_design
+    from quad_plant.core.vehicle_file import load_vehicle
+    from quad_plant.core.params import os4_params
+    third = load_vehicle('os4_thesis').params
+    d3, d0 = cached_design(third), cached_design(os4_params())
+    assert d3.height.hover_voltage_v > d0.height.hover_voltage_v + 0.5   # 0.65 vs 0.53 kg
+    assert d3.roll_metrics.rise_time_s == pytest.approx(0.255, abs=0.01)
+    assert d3.roll_metrics.overshoot_pct == pytest.approx(12.0, abs=1.0)
+    r = BatchRunner(third, design=d3, initial_position_m=(0.0, 0.0, 2.0))
+    r.set_position_ref(1.0, 0.0, 2.5, 0.0)
+    r.run(15.0)
+    assert abs(r.state[0] - 1.0) < 0.05 and abs(r.state[2] - 2.5) < 0.1
