@@ -203,6 +203,18 @@ def resolve_vehicle(spec: dict, overrides: dict[str, dict], vehicle: str | None)
         raise GraphError(str(exc)) from None
 
 
+#: the node a graph file's ``live_view: true`` (or --live-view) adds: the Foxglove view, optional
+#: (its end never ends a flight), standalone (never in the flight process)
+LIVE_VIEW_NODE = {'name': 'live_view', 'module': 'quad_msgs_tools.live_view_node',
+                  'standalone': True, 'optional': True, 'params': ['live_view.yaml']}
+
+
+def add_live_view(spec: dict) -> None:
+    """Add the live view node when the graph file (or the command line) asks for it."""
+    if spec.get('live_view') and not any(n['name'] == 'live_view' for n in spec['nodes']):
+        spec['nodes'].append(dict(LIVE_VIEW_NODE))
+
+
 def prepare(spec: dict, overrides: dict[str, dict]) -> tuple[list[str], list[str]]:
     """Mark managed nodes (autostart false, hold_sim_time, wait_for_nodes); return the managed
     names in activation order and the standalone nodes the run waits to be ready."""
@@ -326,6 +338,7 @@ class GraphRun:
         self.progress = Progress()
         self.stop_sig: int | None = None
         self.died: list[str] = []
+        self.optional_lost: list[str] = []
         self.mgr = None
         self.context = None
         self.t0 = time.monotonic()
@@ -338,6 +351,12 @@ class GraphRun:
     def _dead_process(self) -> tuple[str, NodeProcess] | None:
         for n, p in self.procs:
             if not p.alive() and p is not self.driver:
+                if n.get('optional'):
+                    if n['name'] not in self.optional_lost:
+                        self.optional_lost.append(n['name'])
+                        self.say(f'note: {n["name"]} (optional) ended with '
+                                 f'{p.proc.returncode}; the flight goes on ({_log_tail(p)})')
+                    continue
                 return n['name'], p
         return None
 
@@ -537,6 +556,9 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
     ap = argparse.ArgumentParser(prog='run_graph', description=__doc__.splitlines()[0])
     ap.add_argument('--graph', default=str(WS / 'config' / 'graph.yaml'))
     ap.add_argument('--scenario', help='fly this scenario file (replaces the graph\'s)')
+    ap.add_argument('--live-view', action='store_true',
+                    help='serve the flight live to Foxglove (ws://127.0.0.1:8765; the graph '
+                         'file\'s live_view: true does the same)')
     ap.add_argument('--vehicle', help='the vehicle file (a name such as os4 or a path; '
                     'replaces the graph file\'s "vehicle"); --set vehicle.FIELD=VALUE '
                     'overrides one of its fields')
@@ -554,6 +576,9 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
     args = ap.parse_args(argv)
     try:
         spec = load_graph(Path(args.graph))
+        if args.live_view:
+            spec['live_view'] = True
+        add_live_view(spec)
         overrides = _parse_overrides(args.set)
         if args.scenario:
             path = resolve_scenario(args.scenario)
@@ -587,6 +612,11 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
             p.start()
             gr.say(f'started {n["name"]} (pid {p.pid})')
         cause = gr.bring_up()
+        if any(n['name'] == 'live_view' for n in spec['nodes']):
+            lv = overrides.get('live_view', {})
+            gr.say(f'live view: ws://{lv.get("host", "127.0.0.1")}:{lv.get("port", 8765)} -- '
+                   'open it in Foxglove (Open connection -> Foxglove WebSocket), layout '
+                   f'{WS / "config" / "foxglove_layout.json"}')
         if not cause and gr.stop_sig is None:
             cause = gr.monitor()
     finally:

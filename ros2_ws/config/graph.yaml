@@ -12,6 +12,9 @@ namespace: /quad
 # the complete file next to the bag and passes it to every node as vehicle_file
 vehicle: os4
 # vehicle_overrides: {mass_kg: 0.6}      # fields changed for this run (validated)
+# serve the flight live to Foxglove on ws://127.0.0.1:8765 (or: fly.sh --live-view); optional:
+# the view's end never ends the flight
+live_view: false
 driver: scenario
 startup_timeout_s: 300.0
 nodes:
