@@ -8,6 +8,7 @@ Two backends compute the same equations: ``'numba'`` (default; compiled kernel i
 ~2-3 us per step) and ``'numpy'`` (readable reference in ``dynamics_numpy.py``, ~1 ms per step).
 """
 from dataclasses import dataclass
+import math
 from typing import Callable
 
 import numpy as np
@@ -108,7 +109,8 @@ class Plant:
         effects: effect switches (all on by default).
         rotor_scale: (4,) thrust scale k_i of MODEL_SPEC 4.3 (rotor imbalance), > 0.
         backend: 'numba' (compiled, default) or 'numpy' (reference).
-        wind_w_m_s: (3,) constant wind, world ENU, m/s.
+        wind_w_m_s: (3,) initial wind, world ENU, m/s (``set_wind`` changes it between steps;
+            ``wind.WindModel`` makes steady wind, gusts and Dryden turbulence).
         n_inflow_iter: damped inflow fixed-point iterations per RK4 stage, chained through the
             stages and warm-started from V_IND (so 4 n per step; MODEL_SPEC 2.3 found 4 per
             step enough at 2 ms; 1 per stage keeps the step under 5 us).
@@ -161,7 +163,7 @@ class Plant:
 
     @property
     def wind_w_m_s(self) -> np.ndarray:
-        """(3,) constant wind, world ENU, m/s (copy)."""
+        """(3,) current wind, world ENU, m/s (copy)."""
         return self._wind.copy()
 
     @property
@@ -176,10 +178,26 @@ class Plant:
         self._rotor_scale = k
 
     def set_wind(self, wind_w_m_s) -> None:
-        """Change the constant wind (3,), world ENU, m/s."""
-        w = np.array(wind_w_m_s, dtype=float)
-        self._pf = L.pack_parameters(self._params, self._effects, self._rotor_scale, w,
-                                     self._n_iter)
+        """Change the wind (3,), world ENU, m/s, held from the next step on.
+
+        Writes the three values into the packed parameter vector in place (no repacking, about
+        1 us), so a time-varying wind (``wind.WindModel`` sampled outside the RK4 step) can be
+        set before every step: the step stays a pure function of (state, voltages, packed
+        parameters with the wind).
+
+        Raises:
+            ValueError: not 3 finite values.
+        """
+        w = np.array(wind_w_m_s, dtype=float).reshape(-1)
+        if w.shape != (3,):
+            raise ValueError(f'wind_w_m_s: need 3 finite values, got {wind_w_m_s!r}')
+        wx, wy, wz = w.tolist()
+        if not (math.isfinite(wx) and math.isfinite(wy) and math.isfinite(wz)):
+            raise ValueError(f'wind_w_m_s: need 3 finite values, got {wind_w_m_s!r}')
+        pf = self._pf
+        pf[L.WIND] = wx
+        pf[L.WIND + 1] = wy
+        pf[L.WIND + 2] = wz
         self._wind = w
 
     @property
