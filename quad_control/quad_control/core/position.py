@@ -17,6 +17,17 @@ world outputs are rotated by the current yaw::
     theta_ref = sat_8deg( c_psi a_x + s_psi a_y ),   phi_ref = -sat_8deg( -s_psi a_x + c_psi a_y )
 
 and the yaw reference is passed through.
+
+Optional outer integral [PROP, off by default: ``k_i_rad_per_m_s = 0`` leaves the paper's PDT1
+exactly as it was]. The PDT1 has no integral action (MODEL_SPEC 6.6), so a steady force (a side
+wind, an accelerometer-bias tilt of the estimate) leaves a steady position offset, about
+a_wind / (K_P g). With K_I > 0 the law becomes ``a_x = K_P [...] + I_x``,
+``I_x += K_I (x_ref - x) dt``, with anti-windup: the integral only runs while the output is not
+clamped, the horizontal error is below ``integral_zone_m``, the horizontal speed (the PDT1's
+own filtered derivative, ``(x - x_f) / T_F``) is below ``integral_speed_m_s`` and the reference
+has not moved (by more than 2 cm) for ``integral_hold_s`` -- so, like the height automaton's
+integrator (frozen in CHANGE), it acts on a steady offset and not during a manoeuvre -- and it
+is bounded by ``integral_limit_rad``. :meth:`PositionPDT1.reset` clears it.
 """
 from __future__ import annotations
 
@@ -55,6 +66,11 @@ class PositionGains:
     t_d_s: float
     t_f_s: float
     angle_limit_rad: float = ANGLE_LIMIT_RAD
+    k_i_rad_per_m_s: float = 0.0                    # [PROP] outer integral, 0 = paper's PDT1
+    integral_limit_rad: float = ANGLE_LIMIT_RAD / 2.0  # [PROP] bound of each integral
+    integral_zone_m: float = 1.0                    # [PROP] integrate only within this error
+    integral_speed_m_s: float = 0.2                 # [PROP] ... and below this speed
+    integral_hold_s: float = 2.0                    # [PROP] frozen this long after a new ref
 
 
 @dataclass(frozen=True)
@@ -80,6 +96,11 @@ class PositionPDT1:
     def __init__(self, gains: PositionGains, rate_hz: float = 100.0) -> None:
         if gains.t_f_s <= 0.0 or gains.t_d_s < 0.0:
             raise ValueError('PositionGains: need t_f_s > 0 and t_d_s >= 0')
+        if not (gains.k_i_rad_per_m_s >= 0.0 and gains.integral_limit_rad >= 0.0
+                and gains.integral_zone_m > 0.0 and gains.integral_speed_m_s > 0.0
+                and gains.integral_hold_s >= 0.0):
+            raise ValueError('PositionGains: need k_i >= 0, integral_limit >= 0, zone > 0, '
+                             'speed > 0, hold >= 0')
         self.gains = gains
         self.dt_s = 1.0 / rate_hz
         h = self.dt_s / gains.t_f_s
@@ -90,9 +111,15 @@ class PositionPDT1:
         self._yf = 0.0
         self._xp = 0.0
         self._yp = 0.0
+        self.integral_rad = [0.0, 0.0]      # world-frame integrals I_x, I_y (K_I > 0 only)
+        self._ref = (math.nan, math.nan)
+        self._ref_age_s = 0.0
 
     def reset(self, x_m: float, y_m: float) -> None:
-        """Start the filter at the measured position (no derivative kick)."""
+        """Start the filter at the measured position (no derivative kick); clear the integral."""
+        self.integral_rad = [0.0, 0.0]
+        self._ref = (math.nan, math.nan)
+        self._ref_age_s = 0.0
         self._xf = x_m
         self._yf = y_m
         self._xp = x_m
@@ -121,5 +148,28 @@ class PositionPDT1:
         ratio = self._ratio
         ax = g.k_p_rad_per_m * (x_ref_m - (ratio * x_m + (1.0 - ratio) * xf))
         ay = g.k_p_rad_per_m * (y_ref_m - (ratio * y_m + (1.0 - ratio) * yf))
+        if g.k_i_rad_per_m_s > 0.0:
+            rx, ry = self._ref
+            if not (abs(x_ref_m - rx) <= 0.02 and abs(y_ref_m - ry) <= 0.02):
+                self._ref = (x_ref_m, y_ref_m)
+                self._ref_age_s = 0.0
+            else:
+                self._ref_age_s += self.dt_s
+            ax, ay = self._integrate(ax, ay, x_ref_m - x_m, y_ref_m - y_m, yaw_rad,
+                                     (x_m - xf) / g.t_f_s, (y_m - yf) / g.t_f_s)
         roll_ref, pitch_ref, sat = rotate_world_command(ax, ay, yaw_rad, g.angle_limit_rad)
         return PositionOutput(roll_ref, pitch_ref, yaw_ref_rad, ax, ay, sat)
+
+    def _integrate(self, ax: float, ay: float, ex: float, ey: float, yaw_rad: float,
+                   vx: float, vy: float) -> Tuple[float, float]:
+        g = self.gains
+        i = self.integral_rad
+        _, _, sat = rotate_world_command(ax + i[0], ay + i[1], yaw_rad, g.angle_limit_rad)
+        if not sat and self._ref_age_s >= g.integral_hold_s - 1e-9 and \
+                ex * ex + ey * ey < g.integral_zone_m * g.integral_zone_m and \
+                vx * vx + vy * vy < g.integral_speed_m_s * g.integral_speed_m_s:
+            lim = g.integral_limit_rad
+            for j, e in ((0, ex), (1, ey)):
+                v = i[j] + g.k_i_rad_per_m_s * e * self.dt_s
+                i[j] = lim if v > lim else (-lim if v < -lim else v)
+        return ax + i[0], ay + i[1]
