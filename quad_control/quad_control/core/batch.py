@@ -20,6 +20,30 @@ Reference sources:
 - ``set_motor_override(v4)`` / ``clear_motor_override()``: raw rotor voltages that replace the
   angle layer (the looping automaton's open-loop states).
 
+Realism (optional, all off by default; off, the loop and its results are exactly as before):
+
+- ``wind``: a ``quad_plant.core.wind.WindConfig`` (or ``WindModel``). At every wind tick
+  (``update_rate_hz``, 100 Hz default) the wind is sampled from the state and written into the
+  plant (``Plant.set_wind``), held over the plant steps until the next tick.
+- ``sensors``: a ``quad_plant.core.sensors.SensorSuiteConfig`` (or ``SensorSuite``): the IMU
+  is sampled at every angle tick (its rate must equal ``angle_rate_hz``) from the body rate at t
+  and the mean specific force since the last sample; the position sensor measures at its rate
+  and delivers after its latency; the height sensor at its rate.
+- ``estimator``: an object with the StateEstimator interface of
+  ``quad_navigation.core.estimator`` (``initialize(t, accel, fix)``, ``predict(imu)``,
+  ``update_position(fix)``, ``update_height(sample)``, ``xn`` (17,) nominal state with p, v, q
+  at 0:10, ``body_rate_rad_s``, ``health``); needs ``sensors``. It is initialised at t = 0 from
+  the IMU sample and a fix measured at t = 0 (the estimator is taken to have run on the ground
+  before this hovering start), then predicts at every IMU sample and fuses every fix and height
+  sample as they are delivered. The layers then read the estimate instead of the truth, the same
+  quantities as before: height z, vz, roll, pitch and position x, y, yaw at the outer rate, the
+  angle layer roll, pitch, yaw and the bias-corrected body rates at the angle rate.
+  ``runner.nav_state`` is what the controllers read (the truth when the estimator is off), for
+  layer-4 hooks.
+
+Per tick the realism steps run first: wind -> IMU -> estimator predict -> position/height
+measurements and updates -> (outer, angle, log as above).
+
 Example::
 
     r = BatchRunner(os4_params())
@@ -41,6 +65,8 @@ from quad_control.core.mixer import Mixer, MixResult
 from quad_control.core.position import PositionPDT1
 from quad_plant.core.params import Effects, VehicleParams
 from quad_plant.core.plant import Plant
+from quad_plant.core.sensors import SensorSuite, SensorSuiteConfig
+from quad_plant.core.wind import WindConfig, WindModel
 
 Hook = Callable[['BatchRunner', float], None]
 
@@ -66,6 +92,10 @@ class BatchLog:
         height_state: (N,) 0 IDLE, 1 CHANGE, 2 SETTLE, 3 HOVER, -1 height layer disabled.
         mix_rp_scale, mix_yaw_scale, mix_collective_shift_v: (N,) mixer saturation report.
         mix_saturated: (N,) bool.
+        nav_state: (N, 13) what the controllers read: position, velocity (world), quaternion
+            [w, x, y, z], body rate; the estimate when an estimator runs, else None.
+        wind_w_m_s: (N, 3) wind acting on the plant, world ENU [m/s], or None without wind.
+        estimator_health: (N,) health strings of the estimator, or None.
     """
 
     t_s: np.ndarray
@@ -80,6 +110,9 @@ class BatchLog:
     mix_yaw_scale: np.ndarray
     mix_collective_shift_v: np.ndarray
     mix_saturated: np.ndarray
+    nav_state: Optional[np.ndarray] = None
+    wind_w_m_s: Optional[np.ndarray] = None
+    estimator_health: Optional[np.ndarray] = None
 
     @property
     def position_m(self) -> np.ndarray:
@@ -120,6 +153,10 @@ class BatchRunner:
         plant_rate_hz, angle_rate_hz, outer_rate_hz, log_rate_hz: schedule; each of the last three
             must divide plant_rate_hz.
         tilt_compensation: height-layer tilt compensation.
+        wind: WindConfig or WindModel (None: calm air, the plant's wind untouched).
+        sensors: SensorSuiteConfig or SensorSuite (None: no sensor models).
+        estimator: a StateEstimator-like object (None: the layers read the truth); needs
+            ``sensors``.
     """
 
     def __init__(self, params: VehicleParams, design: Optional[object] = None,
@@ -131,7 +168,9 @@ class BatchRunner:
                  initial_yaw_rad: float = 0.0, rotors_at_hover: bool = True,
                  plant_rate_hz: float = 1000.0, angle_rate_hz: float = 500.0,
                  outer_rate_hz: float = 100.0, log_rate_hz: float = 100.0,
-                 tilt_compensation: bool = True) -> None:
+                 tilt_compensation: bool = True,
+                 wind: Optional[object] = None, sensors: Optional[object] = None,
+                 estimator: Optional[object] = None) -> None:
         if design is None:
             from quad_control.core.design import cached_design  # noqa: PLC0415
             design = cached_design(params)
@@ -172,6 +211,61 @@ class BatchRunner:
         self.last_mix: Optional[MixResult] = None
         self.voltages_v = self.mixer.hold_voltages(self.hover_thrust_n)
         self._rows: List[tuple] = []
+        self._setup_realism(div, wind, sensors, estimator, angle_rate_hz)
+
+    # ---------------------------------------------------------------- realism set-up
+    def _setup_realism(self, div, wind, sensors, estimator, angle_rate_hz: float) -> None:
+        if isinstance(wind, WindConfig):
+            wind = WindModel(wind)
+        if wind is not None and not isinstance(wind, WindModel):
+            raise TypeError('wind: need a WindConfig or WindModel')
+        if isinstance(sensors, SensorSuiteConfig):
+            sensors = SensorSuite(sensors)
+        if sensors is not None and not isinstance(sensors, SensorSuite):
+            raise TypeError('sensors: need a SensorSuiteConfig or SensorSuite')
+        if estimator is not None and sensors is None:
+            raise ValueError('estimator: needs sensors')
+        self.wind: Optional[WindModel] = wind
+        self.sensors: Optional[SensorSuite] = sensors
+        self.estimator = estimator
+        self._realism = wind is not None or sensors is not None
+        self._nav = None
+        if not self._realism:
+            return
+        self._wind_div = div(wind.config.update_rate_hz, 'wind update_rate_hz') if wind else 0
+        if sensors is not None:
+            if abs(sensors.config.imu.rate_hz - angle_rate_hz) > 1e-9:
+                raise ValueError('sensors: the IMU rate must equal angle_rate_hz')
+            self._pos_div = div(sensors.config.position.rate_hz, 'position sensor rate_hz')
+            self._hgt_div = (div(sensors.config.height.rate_hz, 'height sensor rate_hz')
+                             if sensors.height is not None else 0)
+        else:
+            self._pos_div = self._hgt_div = 0
+        divs = [self._angle_div, self._outer_div, self._log_div]
+        divs += [d for d in (self._wind_div, self._pos_div, self._hgt_div) if d]
+        chunk = 0
+        for d in divs:
+            chunk = math.gcd(chunk, d)
+        self._real_chunk = chunk
+        self._imu_prev: Optional[np.ndarray] = None     # plant state at the last IMU sample
+        self._g = self.params.gravity_m_s2
+        self._wind_now = np.zeros(3)
+        if estimator is not None:
+            self._nav = np.full(25, np.nan)
+            self._nav[0:13] = self.state[0:13]
+            self._nav_list = self.state[0:13].tolist()
+            self._nav_fresh = True
+
+    @property
+    def nav_state(self) -> np.ndarray:
+        """(25,) the state the controllers read: the plant state, or with an estimator a vector
+        whose 0:13 are the estimate (pos, vel, quat, body rate) and 13:25 NaN (not estimated)."""
+        if self._nav is None:
+            return self.state
+        if not self._nav_fresh:
+            self._nav[0:13] = self._nav_list
+            self._nav_fresh = True
+        return self._nav
 
     # ---------------------------------------------------------------- inputs
     @property
@@ -210,7 +304,8 @@ class BatchRunner:
         """
         if position is not None:
             if position and not self.enabled['position']:
-                self.position.reset(float(self.state[0]), float(self.state[1]))
+                nav = self.nav_state
+                self.position.reset(float(nav[0]), float(nav[1]))
             self.enabled['position'] = bool(position)
         if height is not None:
             self.enabled['height'] = bool(height)
@@ -234,8 +329,13 @@ class BatchRunner:
 
     # ---------------------------------------------------------------- measurements
     def euler(self) -> tuple:
-        """(roll, pitch, yaw) [rad] of the current state."""
+        """(roll, pitch, yaw) [rad] of the current (true) state."""
         s = self.state
+        return euler_from_quat(s[6], s[7], s[8], s[9])
+
+    def nav_euler(self) -> tuple:
+        """(roll, pitch, yaw) [rad] the controllers read (of ``nav_state``)."""
+        s = self.nav_state
         return euler_from_quat(s[6], s[7], s[8], s[9])
 
     # ---------------------------------------------------------------- loop
@@ -258,6 +358,9 @@ class BatchRunner:
     def run(self, duration_s: float) -> None:
         """Advance the closed loop by duration_s [s] (rounded to whole plant steps)."""
         n = int(round(duration_s / self.dt_s))
+        if self._realism:
+            self._run_realism(n)
+            return
         dt = self.dt_s
         plant_step = self.plant.step
         step_n = getattr(self.plant, 'step_n', None)
@@ -297,6 +400,102 @@ class BatchRunner:
             self.step_index = k + m
         self.state = s
 
+    def _realism_tick(self, k: int, t: float, s: np.ndarray) -> list:
+        """Wind, sensors and estimator at plant step k (time t, state s).
+
+        Returns:
+            the 13 values (pos, vel, quat, body rate) the controllers read, as floats.
+        """
+        sl = s[0:13].tolist()
+        if self._wind_div and k % self._wind_div == 0:
+            w = self.wind.update(t, sl[0:3], sl[3:6])
+            self.plant.set_wind(w)
+            self._wind_now = w
+        sen = self.sensors
+        if sen is None:
+            return sl
+        est = self.estimator
+        if k % self._angle_div == 0:
+            if self._imu_prev is None:
+                f_b = self.plant.outputs(s, self.voltages_v).specific_force_b_m_s2.tolist()
+                gyro, accel = sen.imu.sample_arrays(sl[10:13], f_b)
+            else:   # the mean specific force since the last sample (compiled, = the reference)
+                gyro, accel = sen.imu.sample_from_states(self._imu_prev, s,
+                                                         self._angle_div * self.dt_s, self._g)
+            self._imu_prev = s
+            if est is not None:
+                if not est.initialized:
+                    _, _, yaw = euler_from_quat(sl[6], sl[7], sl[8], sl[9])
+                    est.initialize(t, accel, sen.position.measure(t, s[0:3], yaw, latency_s=0.0))
+                est.predict_raw(t, gyro, accel)
+        pos = sen.position
+        if k % self._pos_div == 0 and pos.measurement_due(t):
+            _, _, yaw = euler_from_quat(sl[6], sl[7], sl[8], sl[9])
+            fixes = pos.update(t, s[0:3], yaw)
+        elif pos.pending:
+            fixes = pos.poll(t)
+        else:
+            fixes = ()
+        if est is not None:
+            for fix in fixes:
+                est.update_position(fix)
+        if self._hgt_div and k % self._hgt_div == 0:
+            h = sen.height.update(t, sl[0:3], sl[6:10])
+            if h is not None and est is not None:
+                est.update_height(h)
+        if est is None:
+            return sl
+        xl = est.xn[0:13].tolist()
+        gl = est.gyro_last
+        xl[10] = gl[0] - xl[10]
+        xl[11] = gl[1] - xl[11]
+        xl[12] = gl[2] - xl[12]
+        self._nav_list = xl
+        self._nav_fresh = False
+        return xl
+
+    def _run_realism(self, n: int) -> None:
+        """run() with wind / sensors / estimator: the same schedule plus their ticks."""
+        dt = self.dt_s
+        step_n = self.plant.step_n
+        ad, od, ld = self._angle_div, self._outer_div, self._log_div
+        chunk = self._real_chunk
+        rows = self._rows
+        s = self.state
+        k_end = self.step_index + n
+        est = self.estimator
+        while self.step_index < k_end:
+            k = self.step_index
+            t = k * dt
+            if k % chunk == 0:
+                m_s = self._realism_tick(k, t, s)
+                eul = euler_from_quat(m_s[6], m_s[7], m_s[8], m_s[9])
+                if k % od == 0:
+                    self.state = s
+                    self._outer(t, m_s, eul)
+                    s = self.state  # a hook may have replaced the state
+                if k % ad == 0:
+                    if self.enabled['angle']:
+                        a = self.attitude_ref
+                        mix = self.angle.update(eul[0], eul[1], eul[2], m_s[10:13],
+                                                a[0], a[1], a[2], self.thrust_cmd_n)
+                        self.last_mix = mix
+                        self.voltages_v = mix.voltages_v
+                    else:
+                        self.voltages_v = self.mixer.hold_voltages(self.thrust_cmd_n)
+                    if self.motor_override is not None:
+                        self.voltages_v = self.motor_override
+                if k % ld == 0:
+                    rows.append(self._row(t, s, euler_from_quat(s[6], s[7], s[8], s[9]))
+                                + (None if est is None else m_s,
+                                   self._wind_now.copy(),
+                                   None if est is None else est.health.value))
+            m = min(chunk - k % chunk, k_end - k)
+            s = step_n(s, self.voltages_v, dt, m) if m > 1 else \
+                self.plant.step(s, self.voltages_v, dt)
+            self.step_index = k + m
+        self.state = s
+
     def run_until(self, t_end_s: float) -> None:
         """Advance to simulation time t_end_s [s]."""
         self.run(max(0.0, t_end_s - self.t_s))
@@ -323,7 +522,15 @@ class BatchRunner:
                             np.zeros((0, 3)), z, np.zeros((0, 4)), z.astype(int), z, z, z,
                             z.astype(bool))
         cols = list(zip(*rows))
+        extra = {}
+        if self._realism:
+            if self.estimator is not None:
+                extra['nav_state'] = np.array(cols[12])
+                extra['estimator_health'] = np.array(cols[14], dtype=object)
+            if self.wind is not None:
+                extra['wind_w_m_s'] = np.array(cols[13])
         return BatchLog(np.array(cols[0]), np.array(cols[1]), np.array(cols[2]),
                         np.array(cols[3]), np.array(cols[4]), np.array(cols[5]),
                         np.array(cols[6]), np.array(cols[7], dtype=int), np.array(cols[8]),
-                        np.array(cols[9]), np.array(cols[10]), np.array(cols[11], dtype=bool))
+                        np.array(cols[9]), np.array(cols[10]), np.array(cols[11], dtype=bool),
+                        **extra)

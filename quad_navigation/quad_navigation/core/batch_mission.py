@@ -164,7 +164,8 @@ class LevelFirstAngle:
 
         u_phi   = K_w (K_a e_x - p),   u_theta = K_w (K_a e_y - q),   u_psi = sat(K_wpsi (0 - r))
 
-    The quaternion is read from ``runner.state``; :class:`MissionRunner` advances the runner in
+    The quaternion is read from ``runner.nav_state`` (the plant state, or the estimate when the
+    runner has an estimator); :class:`MissionRunner` advances the runner in
     2 ms chunks while a flip runs, so that state is the one of the current angle tick.
     """
 
@@ -183,7 +184,7 @@ class LevelFirstAngle:
                                     pitch_ref_rad, yaw_ref_rad, thrust_n)
         else:
             g = self.gains
-            e = tilt_error_body(self.runner.state[6:10])
+            e = tilt_error_body(self.runner.nav_state[6:10])
             u_phi = g.k_rate_roll_v_per_rad_s * (g.k_angle_roll_per_s * e[0] - omega_b_rad_s[0])
             u_theta = g.k_rate_pitch_v_per_rad_s * (g.k_angle_pitch_per_s * e[1]
                                                     - omega_b_rad_s[1])
@@ -299,8 +300,8 @@ class MissionRunner:
 
     # -------------------------------------------------------------- measurements
     def _meas(self):
-        s = self.runner.state
-        return s[0:3].copy(), s[3:6].copy(), self.runner.euler()
+        s = self.runner.nav_state       # the truth, or the estimate with an estimator
+        return s[0:3].copy(), s[3:6].copy(), self.runner.nav_euler()
 
     @property
     def hovering(self) -> bool:
@@ -375,7 +376,7 @@ class MissionRunner:
     # -------------------------------------------------------------- looping
     def _loop_step(self, t: float) -> None:
         r = self.runner
-        s = r.state
+        s = r.nav_state
         out = self.looping.update(t, float(s[2]), float(s[5]), float(s[11]), s[6:10])
         self._loop_out = out
         for ev in out.events:
