@@ -160,11 +160,48 @@ def predict_store(xn, p_cov, gyro_prev, gyro, accel, dt, noise_psd, g, hist_x, h
 
 @nb.njit(**_JIT)
 def update_inplace(xn, p_cov, y, h, r_meas, gate):
-    """eskf.update in place; returns (nis, accepted). Unchanged state when rejected."""
+    """eskf.update in place; returns (nis, accepted). Unchanged state when rejected.
+
+    For m <= 4 rows: S is inverted by Gauss-Jordan in place, and the Joseph form
+    (I - K H) P (I - K H)^T + K R K^T is evaluated as P - K (H P) - (H P)^T K^T + K S K^T (the
+    same expression expanded, for any K), 3 x 16 x 16 x m multiply-adds.
+    """
     m = y.shape[0]
-    ph = p_cov @ h.T                       # (16, m)
-    s = h @ ph + r_meas                    # (m, m)
-    s_inv = np.linalg.inv(s)
+    ph = np.zeros((16, m))                 # P H^T
+    for i in range(16):
+        for j in range(m):
+            acc = 0.0
+            for k in range(16):
+                hv = h[j, k]
+                if hv != 0.0:
+                    acc += p_cov[i, k] * hv
+            ph[i, j] = acc
+    s = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            acc = r_meas[i, j]
+            for k in range(16):
+                hv = h[i, k]
+                if hv != 0.0:
+                    acc += hv * ph[k, j]
+            s[i, j] = acc
+    # Gauss-Jordan inverse of S (symmetric positive definite: no pivoting needed)
+    a = s.copy()
+    s_inv = np.eye(m)
+    for c in range(m):
+        piv = a[c, c]
+        if not piv > 0.0:
+            return math.inf, False
+        for j in range(m):
+            a[c, j] /= piv
+            s_inv[c, j] /= piv
+        for i in range(m):
+            if i != c:
+                f = a[i, c]
+                if f != 0.0:
+                    for j in range(m):
+                        a[i, j] -= f * a[c, j]
+                        s_inv[i, j] -= f * s_inv[c, j]
     nis = 0.0
     for i in range(m):
         for j in range(m):
@@ -173,8 +210,15 @@ def update_inplace(xn, p_cov, y, h, r_meas, gate):
         return nis, False
     k = ph @ s_inv                         # (16, m)
     dx = k @ y
-    ikh = np.eye(16) - k @ h
-    pn = ikh @ p_cov @ ikh.T + k @ r_meas @ k.T
+    ks = k @ s                             # (16, m)
+    pn = np.empty((16, 16))
+    for i in range(16):
+        for j in range(i, 16):
+            acc = p_cov[i, j]
+            for c in range(m):
+                acc += -k[i, c] * ph[j, c] - ph[i, c] * k[j, c] + ks[i, c] * k[j, c]
+            pn[i, j] = acc
+            pn[j, i] = acc
     for i in range(6):
         xn[i] += dx[i]
     dw, dx_, dy, dz = _exp(dx[6], dx[7], dx[8])
@@ -186,19 +230,21 @@ def update_inplace(xn, p_cov, y, h, r_meas, gate):
     xn[9] = nz / nn
     for i in range(7):
         xn[10 + i] += dx[9 + i]
-    g = np.eye(16)
+    # reset P <- G P G^T, G = I except the attitude block I - [dtheta/2]x
     hx, hy, hz = 0.5 * dx[6], 0.5 * dx[7], 0.5 * dx[8]
-    g[6, 7] = hz
-    g[6, 8] = -hy
-    g[7, 6] = -hz
-    g[7, 8] = hx
-    g[8, 6] = hy
-    g[8, 7] = -hx
-    pn = g @ pn @ g.T
+    g = np.array([[1.0, hz, -hy], [-hz, 1.0, hx], [hy, -hx, 1.0]])
+    t = pn.copy()                          # rows 6:9 <- G33 rows
+    for i in range(3):
+        for j in range(16):
+            t[6 + i, j] = g[i, 0] * pn[6, j] + g[i, 1] * pn[7, j] + g[i, 2] * pn[8, j]
+    out = t.copy()                         # columns 6:9 <- ... G33^T
+    for i in range(16):
+        for j in range(3):
+            out[i, 6 + j] = t[i, 6] * g[j, 0] + t[i, 7] * g[j, 1] + t[i, 8] * g[j, 2]
     for i in range(16):
         for j in range(i + 1, 16):
-            v = 0.5 * (pn[i, j] + pn[j, i])
-            pn[i, j] = v
-            pn[j, i] = v
-    _store_flushed(pn, p_cov)
+            v = 0.5 * (out[i, j] + out[j, i])
+            out[i, j] = v
+            out[j, i] = v
+    _store_flushed(out, p_cov)
     return nis, True

@@ -248,6 +248,7 @@ class StateEstimator:
         for hh in (self._h3, self._h4):
             hh[0, 0] = hh[1, 1] = hh[2, 2] = 1.0
         self._r3, self._r4 = np.zeros((3, 3)), np.zeros((4, 4))
+        self._y1, self._r1 = np.zeros(1), np.zeros((1, 1))
         self._h_baro = np.zeros((1, 16))
         self._h_baro[0, 2] = self._h_baro[0, 15] = 1.0
         self.reset()
@@ -441,15 +442,18 @@ class StateEstimator:
                 self.p_cov[15, 15] = sample.variance_m2 + self.p_cov[2, 2]
                 self._baro_ready = True
                 return True
-            y = np.array([sample.value_m - (xn[2] + xn[16])])
+            y = self._y1
+            y[0] = sample.value_m - (xn[2] + xn[16])
             h = self._h_baro
         elif sample.kind == 'range':
             pred, jac = eskf.range_jacobian(xn)
-            y = np.array([sample.value_m - pred])
+            y = self._y1
+            y[0] = sample.value_m - pred
             h = jac.reshape(1, 16)
         else:
             raise ValueError(f'height sample kind: {sample.kind!r}')
-        r = np.array([[sample.variance_m2]])
+        r = self._r1
+        r[0, 0] = sample.variance_m2
         nis, ok = self._update_k(xn, self.p_cov, y, h, r, self._gates[1])
         self.last_height_nis = float(nis)
         self.counters['height_accepted' if ok else 'height_rejected'] += 1

@@ -681,11 +681,11 @@ class HeightSensor:
         n = self._noise.row()
         z = float(position_m[2])
         if c.kind == 'baro':
-            h = z + self.bias_m + c.noise_std_m * n[0]
-            self.bias_m += self._walk * n[1]
+            h = z + self.bias_m + c.noise_std_m * float(n[0])
+            self.bias_m += self._walk * float(n[1])
             var = c.noise_std_m ** 2
-            return HeightSample(float(t_s), 'baro', h, var, float(pressure_from_altitude(h)),
-                                var * self._dp_dh ** 2)
+            p_pa = _P0_PA * (1.0 - _LAPSE_K_M * h / _T0_K) ** _ISA_EXP
+            return HeightSample(float(t_s), 'baro', h, var, p_pa, var * self._dp_dh ** 2)
         w, x, y, zq = quaternion
         nq = w * w + x * x + y * y + zq * zq
         r22 = 1.0 - 2.0 * (x * x + y * y) / nq
