@@ -21,7 +21,7 @@ from quad_navigation.core.estimator import EstimatorConfig, Health, StateEstimat
 from quad_plant.core.sensors import ImuConfig, SensorSuiteConfig
 from quad_plant.core.wind import WindConfig
 
-K_I_PROP = 0.05      # rad/(m s): the [PROP] outer integral (T_I = K_P / K_I = 1.8 s)
+K_I_PROP = 0.05      # rad/(m s): the [PROP] outer integral (T_I = K_P / K_I = 2.3 s)
 
 
 def _runner(wind=None, seed=0, k_i=0.0, estimator=True, imu=None, **kw):
