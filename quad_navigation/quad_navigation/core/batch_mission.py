@@ -349,8 +349,8 @@ class MissionRunner:
 
     # -------------------------------------------------------------- state
     def _meas(self):
-        s = self.runner.state
-        return s[0:3].copy(), s[3:6].copy(), self.runner.euler()
+        s = self.runner.nav_state       # the truth, or the estimate with an estimator
+        return s[0:3].copy(), s[3:6].copy(), self.runner.nav_euler()
 
     def _sample(self, t: float) -> VehicleSample:
         """What odom carries (the true state: the batch twin has no estimator)."""
@@ -490,9 +490,9 @@ class MissionRunner:
     # -------------------------------------------------------------- looping (500 Hz)
     def _loop_step(self, t: float) -> None:
         r = self.runner
-        s = r.state
-        u = self.loop.step(t, s[0:3], r.euler()[2], self.hovering, float(s[5]), float(s[11]),
-                           s[6:10])
+        s = r.nav_state      # what the looping node sees (the estimate, with an estimator)
+        u = self.loop.step(t, s[0:3], r.nav_euler()[2], self.hovering, float(s[5]),
+                           float(s[11]), s[6:10])
         if u is not None:
             r.set_motor_override(u)
         else:
