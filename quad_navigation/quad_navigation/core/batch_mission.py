@@ -43,6 +43,7 @@ from .fly_by_wire import FlyByWireConfig, StickInput
 from .looping import LoopingConfig, LoopingController, tau1_analytic, tau1_with_lag
 from .mission import MissionVariant, PositionWaypointStepper
 from .navigation_controller import NavigationConfig, NavigationController
+from .supervision import expected_streams, StreamMonitor, Supervised
 
 __all__ = [
     'TimetableEntry',
@@ -277,6 +278,13 @@ class MissionRunner:
         navigation_config: NavigationConfig (default: the navigation node's defaults).
         initial_mode: Mode.POSITION (the paper's airborne start, holding the initial pose) or
             Mode.LANDED (a take-off entry flies it up, as in the node graph).
+        faults: (t_kill_s, node, t_restart_s or None): the node ('angle', 'height',
+            'position', 'navigation', 'looping') dies at t_kill_s -- its output freezes, as a
+            killed process's last message stays applied -- and, if given, is restarted (fresh
+            state) at t_restart_s. The supervision (quad_navigation.core.supervision) detects the
+            loss from the frozen stream exactly as the executive node does, and the executive
+            applies the fault table; the restart is reported back as the node's lifecycle
+            reaching 'active' again.
         executive_rate_hz: the executive's tick rate (the node's 50 Hz).
         runner_kwargs: passed to BatchRunner.
     """
@@ -290,6 +298,7 @@ class MissionRunner:
                  executive_config: Optional[ExecutiveConfig] = None,
                  navigation_config: Optional[NavigationConfig] = None,
                  initial_mode: Mode = Mode.POSITION, executive_rate_hz: float = 50.0,
+                 faults: Sequence[Tuple[float, str, Optional[float]]] = (),
                  **runner_kwargs: Any) -> None:
         from quad_control.core.batch import BatchRunner  # noqa: PLC0415
         from quad_plant.core.trim import hover_trim  # noqa: PLC0415
@@ -342,6 +351,12 @@ class MissionRunner:
         self._rows: List[tuple] = []
         self.events: List[Tuple[float, str, str, bool, str]] = []
         self.mode_labels: List[Tuple[float, str]] = []
+        self.faults = sorted((float(a), str(b), None if c is None else float(c))
+                             for a, b, c in faults)
+        self.dead: set = set()
+        self.monitor = StreamMonitor()
+        self._killed: List[Tuple[float, str]] = []
+        self.losses: List[Tuple[float, str, str]] = []    # (t detected, node, why)
         if initial_mode is not Mode.LANDED:
             self.runner.set_position_ref(*p0)
         self._sample(0.0)
@@ -399,6 +414,8 @@ class MissionRunner:
                 self.events.append((t, 'executive', e.value[0], e.value[1], e.value[2]))
         en = self.executive.enables()
         for name in ('angle', 'height', 'position', 'navigation', 'looping'):
+            if name in self.dead:
+                en[name] = False         # a dead node computes nothing (its output froze)
             if self._enables[name] != en[name]:
                 self._enables[name] = en[name]
                 if name in ('angle', 'height', 'position'):
@@ -499,9 +516,58 @@ class MissionRunner:
             r.clear_motor_override()
         self._apply_loop(t)
 
+    # -------------------------------------------------------------- faults and supervision
+    def _faults(self, t: float) -> None:
+        r = self.runner
+        for t_kill, node, t_back in self.faults:
+            if node not in self.dead and t_kill <= t + 1e-9 and (t_back is None or t < t_back):
+                if not any(e[1] == node and e[0] == t_kill for e in self._killed):
+                    self._killed.append((t_kill, node))
+                    self.dead.add(node)
+                    self.events.append((t, 'fault', 'KILL', True, node))
+                    if node == 'height':         # its last thrust_cmd stays applied
+                        r.set_thrust(r.thrust_cmd_n)
+                    elif node in ('position', 'navigation'):    # its last attitude_cmd
+                        r.set_attitude_ref(*r.attitude_ref)
+                    self._apply_executive(t)
+            if node in self.dead and t_back is not None and t >= t_back - 1e-9:
+                self.dead.discard(node)
+                self.events.append((t, 'fault', 'RESTART', True, node))
+                if node == 'height':             # a new process: a fresh automaton
+                    h = r.height
+                    r.height = type(h)(h.gains, h.characteristic, rate_hz=1.0 / h.dt_s,
+                                       tilt_compensation=h.tilt_compensation)
+                self.executive.node_back(Supervised(node), t)
+                self._apply_executive(t)
+
+    def _supervise(self, t: float) -> None:
+        """The executive node's supervision, on the twin's streams (wall time = sim time)."""
+        en = self._enables            # what runs (a dead layer never does)
+        self.monitor.expect(expected_streams(self.executive.enables(),  # what should run
+                                             self.executive.label()), t, t)
+        producing = {Supervised.PLANT: True,
+                     Supervised.ANGLE: bool(en['angle']) and 'angle' not in self.dead,
+                     Supervised.HEIGHT: bool(en['height']) and 'height' not in self.dead,
+                     Supervised.POSITION: bool(en['position']) and 'position' not in self.dead,
+                     Supervised.NAVIGATION: bool(en['navigation'])
+                     and 'navigation' not in self.dead,
+                     Supervised.LOOPING: self.loop.automaton.active
+                     and 'looping' not in self.dead}
+        for node, on in producing.items():
+            if on:
+                self.monitor.sample(node, t, t)
+        for node, why in self.monitor.check(t, t):
+            self.losses.append((t, node.value, why))
+            self.events.append((t, 'supervision', 'LOST', True, node.value))
+            self.executive.node_lost(node, t, why)
+            self._apply_executive(t)
+
     # -------------------------------------------------------------- one navigation tick
     def _nav_tick(self, t: float) -> None:
         r = self.runner
+        if self.faults:
+            self._faults(t)
+            self._supervise(t)
         # 1. the operator: timetable entries due, the joystick
         while self._next_entry < len(self.timetable) and \
                 self.timetable[self._next_entry].t_s <= t + 1e-9:
@@ -541,7 +607,7 @@ class MissionRunner:
         self._nav_u = (math.nan, math.nan)
         self._nav_sat = False
         self._nav_ref = (math.nan, math.nan)
-        if self._enables['navigation']:
+        if self._enables['navigation'] and 'navigation' not in self.dead:
             cmd = self.navigation.update(self.executive.label(), smp)
             if cmd is not None:
                 r.set_attitude_ref(cmd.roll_rad, cmd.pitch_rad, cmd.yaw_rad)

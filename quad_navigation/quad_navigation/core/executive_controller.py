@@ -38,6 +38,7 @@ from .executive import (Action, Event, Executive, LAYERS, layer_enables, Mode, P
                         PositionSequencer, SequencerThresholds, TransitionResult)
 from .fly_by_wire import (apply_deadband, FlyByWire, FlyByWireConfig, StickInput,
                           velocity_controller, world_to_yaw_frame)
+from .supervision import fault_response, Response, Supervised
 
 __all__ = ['ExecutiveConfig', 'ExecutiveController', 'Effect', 'VehicleSample',
            'LOOP_OPEN_LOOP', 'LOOP_CLOSED_LOOP', 'SUBSTATE_SEP']
@@ -68,6 +69,10 @@ class ExecutiveConfig:
         failsafe_thrust_fraction: last-resort collective with a stale state (x m g).
         yaw_rate_rad_s: yaw-reference rate at full yaw stick [rad/s].
         deadband: stick deadband (fraction of travel).
+        degraded_land_after_s: a lost position layer that does not come back within this long
+            (sim) turns the degraded hold into a landing [s].
+        descent_gain_per_m_s: the last-resort collective with a lost height layer,
+            T = m g (1 + k (v_z,ref - v_z)) [1/(m/s)] (a first-order descent, 1/(g k) = 0.5 s).
         fbw: FlyByWireConfig of the stick logic.
         sequencer: SequencerThresholds of the position sequencer.
     """
@@ -86,6 +91,8 @@ class ExecutiveConfig:
     failsafe_thrust_fraction: float = 0.9
     yaw_rate_rad_s: float = 0.8
     deadband: float = 0.05
+    degraded_land_after_s: float = 10.0
+    descent_gain_per_m_s: float = 0.2
     fbw: FlyByWireConfig = field(default_factory=FlyByWireConfig)
     sequencer: SequencerThresholds = field(default_factory=SequencerThresholds)
 
@@ -157,6 +164,8 @@ class ExecutiveController:
         self.joy_was_active = False
         self.last_resort_diag_s = -1e9
         self.last_fbw = None            # the FlyByWireCommand of the last FLY_BY_WIRE tick
+        self.lost: Dict[Supervised, str] = {}   # lost node -> why (supervision)
+        self.degraded_since: Optional[float] = None
         self._effects: List[Effect] = []
 
     # --- bookkeeping ---------------------------------------------------------------------------
@@ -256,7 +265,8 @@ class ExecutiveController:
     def takeoff(self, t_s: float, missing_layers: Sequence[str] = ()) -> Tuple[bool, str]:
         """The take-off request; refused while a layer it needs is not up (named)."""
         if self.exe.mode is Mode.LANDED:
-            missing = list(missing_layers)
+            missing = list(missing_layers) + [f'{n.value} (lost: {why})'
+                                              for n, why in self.lost.items()]
             if not missing and not self.height_state:
                 missing = ['height_controller (no height/state yet)']
             if missing:
@@ -300,6 +310,65 @@ class ExecutiveController:
         """The joystick's mode button: fly-by-wire <-> position."""
         return self.request(Event.SET_POSITION if self.exe.mode is Mode.FLY_BY_WIRE
                             else Event.SET_FLY_BY_WIRE, t_s)
+
+    # --- supervision: the fault table's responses -----------------------------------------
+    def node_lost(self, node: Supervised, t_s: float, why: str = '') -> Response:
+        """A supervised node's stream is lost: apply the fault table's response (emitted as
+        diagnostics, requests and references); returns the response."""
+        node = Supervised(node)
+        if node in self.lost:
+            return fault_response(node, self.exe.mode)
+        mode = self.exe.mode
+        resp = fault_response(node, mode)
+        self.lost[node] = why
+        self._diag('ERROR', 'supervision', f'{node.value} lost in {self.label()}: {why}; '
+                   f'response {resp.value}', node=node.value, response=resp.value, t_s=t_s)
+        self._log('error', f'{node.value} lost ({why}): {resp.value}')
+        x, y, z, yaw = self.current_pose()
+        _, _, _, ryaw = self.ref_or_pose()
+        if resp is Response.HOLD_POSITION:
+            self.request(Event.SET_POSITION, t_s)
+        elif resp is Response.LEVEL_HOLD:
+            if mode is Mode.TAKE_OFF:
+                self.request(Event.TAKEOFF_DONE, t_s)
+            self.degraded_since = t_s
+            self.set_ref(x, y, z, ryaw, force=True)    # the height layer holds this altitude
+        elif resp is Response.DESCENT_COLLECTIVE:
+            if mode in (Mode.TAKE_OFF, Mode.POSITION, Mode.FLY_BY_WIRE, Mode.TRAJECTORY):
+                self.request(Event.LAND, t_s)
+            elif mode is Mode.LOOPING:
+                self.request(Event.FAILSAFE, t_s)
+        elif resp in (Response.STANDBY, Response.ABORT_FLIP):
+            self.request(Event.FAILSAFE, t_s)
+        elif resp is Response.STALE_STATE:
+            if mode not in (Mode.LANDED, Mode.FAILSAFE):
+                self.request(Event.STALE_STATE, t_s)
+        return resp
+
+    def node_back(self, node: Supervised, t_s: float) -> None:
+        """A lost node answers again: re-integrate it from the current vehicle state (a hold
+        here, never a relaunch to an old goal)."""
+        node = Supervised(node)
+        if node not in self.lost:
+            return
+        del self.lost[node]
+        x, y, z, yaw = self.current_pose()
+        _, _, _, ryaw = self.ref_or_pose()
+        self._diag('OK', 'supervision', f'{node.value} is back in {self.label()}: '
+                   're-integrated at the current state', node=node.value, t_s=t_s)
+        self._log('info', f'{node.value} back')
+        if node is Supervised.POSITION and self.degraded_since is not None:
+            self.degraded_since = None
+            if self.exe.mode is Mode.POSITION:
+                self.hold(x, y, z, ryaw)
+        elif node is Supervised.HEIGHT:
+            rx, ry, _, ryaw = self.ref_or_pose()
+            self.set_ref(rx, ry, z, ryaw, force=True)   # from where it is now (a descent
+            #                                              goes on from here at land_rate)
+
+    def degraded(self) -> bool:
+        """The position layer is lost and the executive holds the attitude itself."""
+        return self.degraded_since is not None and Supervised.POSITION in self.lost
 
     # --- transitions: the table's actions --------------------------------------------------
     def _on_transition(self, res: TransitionResult, t_s: float) -> None:
@@ -358,6 +427,14 @@ class ExecutiveController:
     # --- the Moore outputs -----------------------------------------------------------------
     def substate(self) -> str:
         mode = self.exe.mode
+        if mode is Mode.FAILSAFE and Supervised.ANGLE in self.lost:
+            return 'ANGLE_LOST'
+        if mode is Mode.FAILSAFE and Supervised.LOOPING in self.lost:
+            return 'LOOP_LOST'
+        if mode in (Mode.LANDING, Mode.FAILSAFE) and Supervised.HEIGHT in self.lost:
+            return 'HEIGHT_LOST'
+        if mode in (Mode.POSITION, Mode.LANDING) and self.degraded():
+            return 'DEGRADED'
         if mode is Mode.POSITION:
             return 'HOLD' if self.pos_hold else self.seq.substate.value
         if mode is Mode.FLY_BY_WIRE:
@@ -375,7 +452,15 @@ class ExecutiveController:
         return self.exe.mode.value + (f'{SUBSTATE_SEP}{sub}' if sub else '')
 
     def enables(self) -> Dict[str, bool]:
-        """``<layer>/enable`` of the current mode (and looping sub-state)."""
+        """``<layer>/enable`` of the current mode (and looping sub-state); a lost layer is
+        disabled (it is re-enabled when it is back)."""
+        out = self._mode_enables()
+        for node in self.lost:
+            if node.value in out:
+                out[node.value] = False
+        return out
+
+    def _mode_enables(self) -> Dict[str, bool]:
         mode = self.exe.mode
         if mode is Mode.LOOPING:
             if self.loop_state in LOOP_OPEN_LOOP:
@@ -436,8 +521,17 @@ class ExecutiveController:
                 self._descend(t_s, dt, mode)
             elif mode is Mode.LOOPING:
                 self._looping_watch(t_s)
+        if self.exe.mode is Mode.POSITION and self.degraded() and \
+                t_s - self.degraded_since >= self.cfg.degraded_land_after_s:
+            self._diag('ERROR', 'supervision', 'position layer not back within '
+                       f'{self.cfg.degraded_land_after_s:g} s: landing')
+            self.request(Event.LAND, t_s)
         if self.exe.mode is Mode.FAILSAFE:
             self._failsafe_outputs(t_s)
+        elif self.degraded() and self.fresh:
+            self._brake_level()
+        if Supervised.HEIGHT in self.lost and self.exe.mode is not Mode.LANDED and self.fresh:
+            self._descent_collective()
 
     def _sequence(self) -> None:
         o = self.state
@@ -499,13 +593,36 @@ class ExecutiveController:
                        f'flip not finished within {self.cfg.loop_timeout_s:g} s')
             self.request(Event.FAILSAFE, t_s)
 
+    def _brake_level(self) -> None:
+        """Brake to rest and level (the velocity loop toward zero), yaw held: the executive's
+        attitude hold when the position layer is lost, and FAILSAFE's with a fresh state."""
+        o = self.state
+        v_body = world_to_yaw_frame(o.velocity_m_s[:2], o.yaw_rad)
+        roll, pitch, _ = velocity_controller((0.0, 0.0), v_body, self.cfg.fbw)
+        _, _, _, ryaw = self.ref_or_pose()
+        self._emit('attitude_cmd', (roll, pitch, self.failsafe_yaw
+                                    if self.exe.mode is Mode.FAILSAFE else ryaw))
+
+    def _descent_collective(self) -> None:
+        """The height layer is lost: the executive's collective from the vehicle model, a
+        controlled descent, T = m g (1 + k (v_z,ref - v_z)), clamped to [0.6, 1.4] m g
+        (v_z,ref = -land_rate, -0.2 m/s below 0.5 m), 0.7 m g below 0.25 m."""
+        o = self.state
+        z = float(o.position_m[2])
+        if z < 0.25:
+            # the last quarter metre: 0.7 m g settles it on the ground (the ground effect
+            # would otherwise hold it hovering there; the touch-down is < 1 m/s)
+            self._emit('thrust_cmd', 0.7 * self.cfg.weight_n)
+            return
+        vz_ref = -self.cfg.land_rate_m_s if z > 0.5 else -0.2
+        k = self.cfg.descent_gain_per_m_s
+        f = 1.0 + k * (vz_ref - float(o.velocity_m_s[2]))
+        self._emit('thrust_cmd', self.cfg.weight_n * min(1.4, max(0.6, f)))
+
     def _failsafe_outputs(self, t_s: float) -> None:
         """FAILSAFE: the executive drives the attitude (position/navigation layers are off)."""
-        o = self.state
         if self.fresh:
-            v_body = world_to_yaw_frame(o.velocity_m_s[:2], o.yaw_rad)
-            roll, pitch, _ = velocity_controller((0.0, 0.0), v_body, self.cfg.fbw)
-            self._emit('attitude_cmd', (roll, pitch, self.failsafe_yaw))
+            self._brake_level()
             return
         # stale state: publisher of last resort -- level attitude and a reduced collective
         thrust = self.cfg.failsafe_thrust_fraction * self.cfg.weight_n

@@ -1,0 +1,167 @@
+"""Liveness supervision and the fault table (issue 10), without DDS.
+
+The fault table is written out here as the issue asks for it (every lost node x every mode has a
+response; the responses the issue names), the stream monitor's loss rule is checked on made-up
+times, and the batch twin (the same ExecutiveController the executive node runs) flies each
+node's loss from a hover at 3 m: detection within 100 ms of sim time, the response, no crash,
+and a restarted node rejoins without an uncommanded climb.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from quad_navigation.core.executive import Mode
+from quad_navigation.core.supervision import (expected_streams, FAULT_TABLE, fault_response,
+                                              Response, StreamMonitor, Supervised)
+
+AIRBORNE = [m for m in Mode if m is not Mode.LANDED]
+
+
+def test_every_lost_node_in_every_mode_has_a_response():
+    assert set(FAULT_TABLE) == {(n, m) for n in Supervised for m in Mode}
+    assert all(isinstance(v, Response) for v in FAULT_TABLE.values())
+
+
+@pytest.mark.parametrize('mode', AIRBORNE)
+def test_the_responses_the_issue_names(mode):
+    assert fault_response(Supervised.PLANT, mode) is Response.STALE_STATE
+    assert fault_response(Supervised.ANGLE, mode) is Response.STANDBY
+    assert fault_response(Supervised.HEIGHT, mode) is Response.DESCENT_COLLECTIVE
+    if mode in (Mode.TAKE_OFF, Mode.POSITION, Mode.LANDING):
+        assert fault_response(Supervised.POSITION, mode) is Response.LEVEL_HOLD
+    if mode in (Mode.FLY_BY_WIRE, Mode.TRAJECTORY):
+        assert fault_response(Supervised.NAVIGATION, mode) is Response.HOLD_POSITION
+    want = Response.ABORT_FLIP if mode is Mode.LOOPING else Response.REPORT
+    assert fault_response(Supervised.LOOPING, mode) is want
+
+
+def test_on_the_ground_a_loss_is_only_reported():
+    assert all(fault_response(n, Mode.LANDED) is Response.REPORT for n in Supervised)
+
+
+def test_expected_streams_follow_the_enables_and_the_mode():
+    en = {'angle': True, 'height': True, 'position': False, 'navigation': True,
+          'looping': False}
+    e = expected_streams(en, 'FLY_BY_WIRE:ACTIVE')
+    assert e[Supervised.NAVIGATION] and not e[Supervised.POSITION] and e[Supervised.PLANT]
+    assert not expected_streams(en, 'POSITION:HOLD')[Supervised.NAVIGATION]
+    assert expected_streams({'looping': True}, 'LOOPING:SPINNING')[Supervised.LOOPING]
+    assert not expected_streams({'looping': True}, 'LOOPING:ARMING')[Supervised.LOOPING]
+
+
+def test_monitor_sim_time_rule_and_return():
+    mon = StreamMonitor()
+    mon.expect({Supervised.HEIGHT: True}, 0.0, 100.0)
+    for k in range(10):
+        mon.sample(Supervised.HEIGHT, 0.01 * k, 100.0 + 0.01 * k)
+        assert mon.check(0.01 * k, 100.0 + 0.01 * k) == []
+    # the stream stops after t = 0.09: lost once 60 ms of sim time have passed
+    assert mon.check(0.14, 100.14) == []
+    lost = mon.check(0.16, 100.16)
+    assert [n for n, _ in lost] == [Supervised.HEIGHT] and 'sim time' in lost[0][1]
+    assert mon.check(0.2, 100.2) == []                   # reported once
+    assert mon.sample(Supervised.HEIGHT, 0.3, 100.3) is True    # back
+
+
+def test_monitor_wall_rule_needs_sim_time_to_advance():
+    mon = StreamMonitor()
+    mon.expect({Supervised.ANGLE: True}, 1.0, 10.0)
+    mon.sample(Supervised.ANGLE, 1.0, 10.0)
+    # the whole graph stalls (no clock advance): never taken for a dead node
+    assert mon.check(1.0, 10.5) == []
+    # a lockstepped plant crawls 2 ms per 20 ms of wall time without its angle layer:
+    # 100 ms of wall time with 10 ms of sim time is a loss, well before 20 ms of sim
+    lost = mon.check(1.010, 10.11)
+    assert [n for n, _ in lost] == [Supervised.ANGLE] and 'wall time' in lost[0][1]
+
+
+def test_a_newly_expected_stream_gets_its_full_timeout():
+    mon = StreamMonitor()
+    mon.expect({Supervised.POSITION: False}, 0.0, 0.0)
+    mon.expect({Supervised.POSITION: True}, 5.0, 5.0)    # enabled now, no sample yet
+    assert mon.check(5.05, 5.05) == []
+    assert [n for n, _ in mon.check(5.07, 5.07)] == [Supervised.POSITION]
+
+
+# ---------------------------------------------------------------------- the twin
+def _fly(node, restart=None, joystick=None, t_end=25.0):
+    from quad_navigation.core import batch_mission as bm
+    from quad_plant.core.params import os4_params
+    m = bm.MissionRunner(os4_params(), [], joystick=joystick, initial_position_m=(0, 0, 3.0),
+                         faults=[(5.0, node, restart)])
+    m.run_until(t_end)
+    return m, m.runner.log()
+
+
+def _safe(b, t0=5.0):
+    """No crash: never at the ground faster than 1 m/s, tilt < 30 deg."""
+    j = b.t_s >= t0
+    z, vz = b.position_m[j, 2], b.velocity_m_s[j, 2]
+    assert not np.any((z <= 0.01) & (vz < -1.0)), float(vz[z <= 0.01].min())
+    assert np.degrees(np.max(np.abs(b.euler_rad[j, :2]))) < 30.0
+
+
+def _labels(m):
+    return [label for _, label in m.mode_labels]
+
+
+@pytest.fixture(scope='module')
+def position_lost_and_back():
+    return _fly('position', restart=9.0)
+
+
+def test_position_lost_is_detected_and_held_level(position_lost_and_back):
+    m, b = position_lost_and_back
+    (t, node, _), = m.losses
+    assert node == 'position' and t - 5.0 <= 0.1
+    assert _labels(m)[:3] == ['POSITION:HOLD', 'POSITION:DEGRADED', 'POSITION:HOLD']
+    j = (b.t_s >= 5.0) & (b.t_s < 9.0)
+    assert np.max(np.abs(b.position_m[j, 2] - 3.0)) < 0.05          # the height layer holds
+    assert np.max(np.hypot(*b.position_m[j, :2].T)) < 0.1             # braked and level
+    _safe(b)
+
+
+def test_position_back_rejoins_without_a_jump(position_lost_and_back):
+    m, b = position_lost_and_back
+    j = b.t_s >= 9.0
+    p = b.position_m
+    assert np.max(p[j, 2]) - p[np.argmax(j), 2] < 0.05          # no uncommanded climb
+    assert np.max(np.linalg.norm(p[j] - p[np.argmax(j)], axis=1)) < 0.1
+
+
+def test_position_not_back_lands_after_the_timeout():
+    m, b = _fly('position')
+    assert _labels(m) == ['POSITION:HOLD', 'POSITION:DEGRADED', 'LANDING:DEGRADED', 'LANDED']
+    t_land = [t for t, label in m.mode_labels if label == 'LANDING:DEGRADED'][0]
+    assert t_land == pytest.approx(m.losses[0][0] + 10.0, abs=0.05)
+    _safe(b)
+
+
+def test_height_lost_gives_a_controlled_descent():
+    m, b = _fly('height')
+    assert m.losses[0][1] == 'height' and m.losses[0][0] - 5.0 <= 0.1
+    assert _labels(m) == ['POSITION:HOLD', 'LANDING:HEIGHT_LOST', 'LANDED']
+    _safe(b)
+    assert b.position_m[-1, 2] < 0.05
+
+
+def test_navigation_lost_in_fly_by_wire_holds_the_position():
+    from quad_navigation.core.fly_by_wire import StickInput
+    m, b = _fly('navigation', joystick=lambda t: StickInput(x=0.5) if 2.0 <= t < 30 else None,
+                t_end=15.0)
+    assert m.losses[0][1] == 'navigation'
+    assert _labels(m) == ['POSITION:HOLD', 'FLY_BY_WIRE:ACTIVE', 'POSITION:HOLD']
+    p = b.position_m
+    j = b.t_s >= 10.0
+    assert np.max(np.linalg.norm(p[j] - p[-1], axis=1)) < 0.05      # stopped and held
+    _safe(b)
+
+
+def test_angle_lost_without_a_standby_is_a_named_failsafe():
+    m, b = _fly('angle', t_end=8.0)
+    assert m.losses[0][1] == 'angle' and m.losses[0][0] - 5.0 <= 0.1
+    assert 'FAILSAFE:ANGLE_LOST' in _labels(m)
+    assert any('angle lost' in str(e[4]) or e[4] == 'angle' for e in m.events
+               if e[1] == 'supervision')
+    assert math.isfinite(b.position_m[-1, 2])
