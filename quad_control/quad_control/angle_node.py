@@ -11,9 +11,17 @@ Subscribes
     angle/enable      std_msgs/Bool (transient local) the executive's switch
     looping/state     std_msgs/String (transient local) CONTROL_ACTIVATION / ABORTED: the
                                                       level-first law on the quaternion tilt
+    motor_cmd         sensor_msgs/JointState          the other angle instance's commands (hot
+                                                      standby: who is in command)
+    mode              std_msgs/String (transient local) FAILSAFE:LOOP_LOST: level first too
 Publishes
-    motor_cmd         sensor_msgs/JointState          effort = voltage [V], rotor_1..rotor_4
-    /diagnostics      refused references, stale state (safe descent), mixer saturation
+    motor_cmd         sensor_msgs/JointState          effort = voltage [V], rotor_1..rotor_4;
+                                                      header.frame_id = this node's name (the
+                                                      instance in command)
+    angle/role        std_msgs/String (transient local) IN_COMMAND or STANDBY (this instance:
+                                                      <node>/role)
+    /diagnostics      refused/clamped/ignored inputs, stale state (safe descent), mixer
+                      saturation, a standby taking command, untrusted inputs
 Lifecycle: managed (quad_msgs_tools.lifecycle); configure loads the design (cache), builds the
 mixer and the cascade and runs one warm-up update; active + enabled: it commands the motors.
 Parameters (ros2_ws/config/control.yaml)
@@ -21,25 +29,35 @@ Parameters (ros2_ws/config/control.yaml)
     (layer_node.py)
     max_attitude_ref_rad      references tilting more than this are refused (held: last good);
                               accepted ones are clamped to the paper's +-8 deg by the cascade
-    max_thrust_n              thrust commands above this are refused
+    max_thrust_n              thrust commands above what the four rotors give at U_max (from the
+                              vehicle's static characteristic; 0 = that) are clamped to it
+    role                      primary (commands from the start) or standby: runs the same law
+                              on the same inputs, publishes nothing while another instance
+                              commands, and takes command when it stops (takeover_sim_s of sim
+                              time, or takeover_wall_s of wall time with sim time advancing)
     safe_descent_thrust_fraction   collective (x hover thrust) of the stale-state safe mode
     rotor_scale_compensation  known per-rotor thrust scales to compensate ([] = off, default)
 
 Without a thrust command the layer holds the trim (hover thrust). With no attitude reference it
 holds level at the yaw it had when enabled. A stale imu (none within state_timeout_s of sim
-time) makes it command a safe level descent at reduced thrust and report it.
+time) makes it command a safe level descent at reduced thrust and report it. An untrusted
+attitude_cmd (an unexpected publisher, quad_msgs_tools.integrity) holds level at the last yaw;
+an untrusted thrust_cmd holds the last trusted collective.
 """
 import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import QuaternionStamped, WrenchStamped
+from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 
 from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
-from quad_msgs_tools.convert import euler_from_quat, motor_cmd_msg, quat_from_msg
+from quad_msgs_tools.convert import euler_from_quat, motor_cmd_msg, quat_from_msg, stamp_to_ns
 from quad_msgs_tools.node_utils import Freshness, Param, run_node
+from quad_plant.core.envelope import check_state
 
 
 #: looping/state values in which the angle layer runs the level-first law (MODEL_SPEC 6.9 step 6)
@@ -52,8 +70,15 @@ class AngleControllerNode(LayerNode):
     EXTRA_PARAMS = [
         Param('max_attitude_ref_rad', 0.6, 'Refuse attitude references beyond this tilt',
               min=0.01, max=1.5),
-        Param('max_thrust_n', 40.0, 'Refuse thrust commands above this [N]', min=0.1,
-              max=1e3),
+        Param('max_thrust_n', 0.0, 'Clamp thrust commands above this [N] (0: what the four '
+              'rotors give at U_max, from the vehicle)', min=0.0, max=1e3),
+        Param('role', 'primary', 'primary: in command from the start; standby: takes command '
+              'when no other angle instance commands', read_only=True,
+              choices=('primary', 'standby')),
+        Param('takeover_sim_s', 0.02, 'Standby: take command after this long (sim, and 10 ms '
+              'of wall) without another instance\'s motor_cmd [s]', min=0.002, max=1.0),
+        Param('takeover_wall_s', 0.03, '... or this long (wall) with sim time advancing by a '
+              'frame [s]', min=0.005, max=1.0),
         Param('safe_descent_thrust_fraction', 0.9,
               'Collective of the stale-state safe descent (x hover thrust)', min=0.3,
               max=1.0),
@@ -71,7 +96,13 @@ class AngleControllerNode(LayerNode):
         self.mixer = Mixer(self.vehicle, rotor_scale_compensation=comp_arg)
         self.ctrl = AngleController(self.design.angle, self.mixer)
         self.hover_thrust_n = self.vehicle.mass_kg * self.vehicle.gravity_m_s2
+        self.max_thrust_n = self.cfg['max_thrust_n'] or \
+            4.0 * self.mixer.characteristic.thrust_max_n
         self.ctrl.update(0.0, 0.0, 0.0, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0, self.hover_thrust_n)
+        self.in_command = self.cfg['role'] == 'primary'
+        self.other_cmd = (None, None)   # (sim s, wall s) of the other instance's last command
+        self.last_yaw = 0.0
+        self.enabled_at = (self.now_s(), time.monotonic())
         self.attitude_ref: tuple[float, float, float] | None = None
         self.thrust_n: float | None = None
         self.last_att = None  # (roll, pitch, yaw, omega) of the last imu frame
@@ -81,11 +112,18 @@ class AngleControllerNode(LayerNode):
         self.saturated_frames = 0
         self.frames = 0
         self.pub_motor = self.pub(JointState, topics.MOTOR_CMD, qos.SENSOR_PUB)
+        self.pub_role = self.pub(String, f'{self.get_name()}/role', qos.LATCHED)
         self.sub(Imu, topics.IMU, self._on_imu, qos.SENSOR)
-        self.sub(QuaternionStamped, topics.ATTITUDE_CMD, self._on_attitude, qos.COMMAND)
-        self.sub(WrenchStamped, topics.THRUST_CMD, self._on_thrust, qos.COMMAND)
+        self.guarded_sub(QuaternionStamped, topics.ATTITUDE_CMD, self._on_attitude,
+                         qos.COMMAND)
+        self.guarded_sub(WrenchStamped, topics.THRUST_CMD, self._on_thrust, qos.COMMAND)
+        self.sub(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.SUPERVISION)
         self.level_first = False
+        self.loop_level_first = False
+        self.mode_level_first = False
         self.sub(String, topics.state_topic('looping'), self._on_looping, qos.LATCHED)
+        self.sub(String, topics.MODE, self._on_mode, qos.LATCHED)
+        self.timer(0.01, self._takeover_check, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.timer(0.02, self._watchdog)
         self.timer(1.0, self._health)
 
@@ -107,9 +145,13 @@ class AngleControllerNode(LayerNode):
 
     def _on_thrust(self, msg: WrenchStamped) -> None:
         f = msg.wrench.force.z
-        if not math.isfinite(f) or f < 0.0 or f > self.cfg['max_thrust_n']:
-            self.refuse('thrust_cmd', f'force.z={f!r} N outside [0, {self.cfg["max_thrust_n"]:g}]')
+        if not math.isfinite(f) or f < 0.0:
+            self.refuse('thrust_cmd', f'force.z={f!r} N is not a thrust')
             return
+        if f > self.max_thrust_n:
+            # more than the four rotors can give at U_max: clamped to what they can
+            self.count('clamped thrust_cmd')
+            f = self.max_thrust_n
         self.thrust_n = float(f)
         if self.thrust_fresh.touch(self.now_s()):
             self.diag.report(DiagnosticStatus.OK, 'thrust_cmd fresh again', name='thrust_cmd')
@@ -117,24 +159,78 @@ class AngleControllerNode(LayerNode):
     def _on_looping(self, msg: String) -> None:
         # the flip's control activation (after a loop or an abort) levels first, on the
         # quaternion tilt error: the same law the batch twin runs (AngleController.level_first)
-        self.level_first = msg.data in LEVEL_FIRST_STATES
+        self.loop_level_first = msg.data in LEVEL_FIRST_STATES
+        self.level_first = self.loop_level_first or self.mode_level_first
+
+    def _on_mode(self, msg: String) -> None:
+        # the looping node lost mid-flip: the executive's FAILSAFE:LOOP_LOST levels first too
+        self.mode_level_first = msg.data == 'FAILSAFE:LOOP_LOST'
+        self.level_first = self.loop_level_first or self.mode_level_first
+
+    def on_trust_changed(self, topic: str, trusted: bool) -> None:
+        if not trusted and topic.endswith('/' + topics.ATTITUDE_CMD):
+            self.attitude_ref = (0.0, 0.0, self.last_yaw)     # hold level, yaw as it is
+
+    # --- hot standby -----------------------------------------------------------------------
+    def activate(self) -> None:
+        self._publish_role()
+
+    def _publish_role(self) -> None:
+        self.pub_role.publish(String(data='IN_COMMAND' if self.in_command else 'STANDBY'))
+
+    def _on_motor_cmd(self, msg: JointState) -> None:
+        sender = msg.header.frame_id
+        if sender in ('', self.get_name(), 'looping'):
+            return
+        self.other_cmd = (stamp_to_ns(msg.header.stamp) * 1e-9, time.monotonic())
+        if self.in_command and self.cfg['role'] == 'standby':
+            # the primary commands again (restarted): the standby steps back
+            self.in_command = False
+            self._publish_role()
+            self.diag.report(DiagnosticStatus.OK, f'{sender} commands again: standby',
+                             name='standby')
+            self.get_logger().info(f'{sender} commands again: back to standby')
+
+    def _takeover_check(self, now_sim: float | None = None) -> None:
+        """Standby: take command when no other instance commands (sim or wall rule)."""
+        if self.in_command or not self.enabled or self.last_att is None:
+            return
+        now_sim = self.now_s() if now_sim is None else now_sim
+        t_sim, t_wall = self.other_cmd
+        if t_sim is None:
+            t_sim, t_wall = self.enabled_at
+        gap_sim, gap_wall = now_sim - t_sim, time.monotonic() - t_wall
+        c = self.cfg
+        # the sim rule also needs 10 ms of wall time: a primary a few frames late on a loaded
+        # machine is alive (its commands arrive, late); the wall rule catches a dead primary
+        # behind a lockstepped plant that crawls one frame per 20 ms of wall time
+        if (gap_sim > c['takeover_sim_s'] and gap_wall > 0.01) or \
+                (gap_wall > c['takeover_wall_s'] and gap_sim >= 0.002):
+            self.in_command = True
+            self._publish_role()
+            why = (f'no motor_cmd from another angle instance for {gap_sim * 1e3:.0f} ms of sim '
+                   f'time ({gap_wall * 1e3:.0f} ms wall): the standby takes command')
+            self.diag.report(DiagnosticStatus.WARN, why, name='standby', gap_sim_s=gap_sim,
+                             gap_wall_s=gap_wall)
+            self.get_logger().warning(why)
 
     def on_enable_changed(self, enabled: bool) -> None:
         # a re-enabled layer starts level at the current yaw, with the trim, until told more
         self.attitude_ref = None
         self.thrust_n = None
+        self.enabled_at = (self.now_s(), time.monotonic())
 
     def _on_imu(self, msg: Imu) -> None:
         try:
             q = quat_from_msg(msg.orientation)
             w = (msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z)
-            if not all(math.isfinite(v) for v in w):
-                raise ValueError('angular velocity is not finite')
+            check_state(rate_rad_s=w)
         except ValueError as exc:
             self.refuse('imu', str(exc))
             return
         roll, pitch, yaw = euler_from_quat(q)
         self.last_att = (roll, pitch, yaw, w)
+        self.last_yaw = yaw
         if self.imu_fresh.touch(self.now_s()):
             self.diag.report(DiagnosticStatus.OK, 'imu fresh again: normal control',
                              name='imu')
@@ -149,7 +245,11 @@ class AngleControllerNode(LayerNode):
             res = self.ctrl.update(roll, pitch, yaw, w, *self.attitude_ref, thrust)
         self.frames += 1
         self.saturated_frames += bool(res.saturated)
-        self.pub_motor.publish(motor_cmd_msg(msg.header.stamp, res.voltages_v))
+        if not self.in_command:
+            self._takeover_check(stamp_to_ns(msg.header.stamp) * 1e-9)
+        if self.in_command:
+            self.pub_motor.publish(motor_cmd_msg(msg.header.stamp, res.voltages_v,
+                                                 self.get_name()))
 
     # --- safety --------------------------------------------------------------------------
     def _watchdog(self) -> None:
@@ -176,14 +276,17 @@ class AngleControllerNode(LayerNode):
         else:
             from quad_control.core.angle import safe_descent_voltages
             u = safe_descent_voltages(self.mixer, self.hover_thrust_n, frac)
-        self.pub_motor.publish(motor_cmd_msg(self.get_clock().now().to_msg(), u))
+        if self.in_command:
+            self.pub_motor.publish(motor_cmd_msg(self.get_clock().now().to_msg(), u,
+                                                 self.get_name()))
 
     def _health(self) -> None:
         if self.frames:
             frac = self.saturated_frames / self.frames
             level = DiagnosticStatus.WARN if frac > 0.5 else DiagnosticStatus.OK
             self.diag.set_status('mixer', level, 'mixer saturation', frames=self.frames,
-                                 saturated_fraction=frac, enabled=self.enabled)
+                                 saturated_fraction=frac, enabled=self.enabled,
+                                 in_command=self.in_command, **self.counts)
             self.diag.publish_periodic()
             self.frames = self.saturated_frames = 0
 

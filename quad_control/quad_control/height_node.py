@@ -20,6 +20,8 @@ Parameters (ros2_ws/config/control.yaml)
 With no reference yet the layer holds the height it had when enabled. The integrator is never
 reset (paper section 4.2); disabling the layer freezes the automaton where it is.
 """
+import math
+
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
@@ -30,6 +32,7 @@ from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import euler_from_quat, quat_from_msg
 from quad_msgs_tools.node_utils import Freshness, Param, run_node
+from quad_plant.core.envelope import check_state
 
 
 def world_velocity(msg: Odometry, q_wxyz) -> np.ndarray:
@@ -78,9 +81,10 @@ class HeightControllerNode(LayerNode):
         try:
             q = quat_from_msg(msg.pose.pose.orientation)
             z = float(msg.pose.pose.position.z)
-            vz = float(world_velocity(msg, q)[2])
-            if not np.isfinite(z) or not np.isfinite(vz):
-                raise ValueError('position/velocity not finite')
+            p = msg.pose.pose.position
+            v_w = world_velocity(msg, q)
+            check_state(position_m=(p.x, p.y, p.z), velocity_m_s=v_w)
+            vz = float(v_w[2])
         except ValueError as exc:
             self.refuse('odom', str(exc))
             return
@@ -93,6 +97,11 @@ class HeightControllerNode(LayerNode):
         roll, pitch, _ = euler_from_quat(q)
         t = self.now_s()
         out = self.automaton.update(t, self.z_ref, z, vz, roll, pitch)
+        if not math.isfinite(out.thrust_n):
+            # never published: the automaton starts afresh from here, and says so
+            self.automaton.reset()
+            self.refuse('thrust', f'the height law produced {out.thrust_n!r}: reset')
+            return
         cmd = WrenchStamped()
         cmd.header.stamp = msg.header.stamp
         cmd.header.frame_id = topics.BODY_FRAME

@@ -7,16 +7,22 @@
   nothing;
 - reference validation against the configured envelope (refused with a /diagnostics reason,
   the last good reference is held);
-- input staleness (node_utils.Freshness) on the node's (sim) clock, reported once per episode.
+- input staleness (node_utils.Freshness) on the node's (sim) clock, reported once per episode;
+- graph integrity (quad_msgs_tools.integrity): the inputs' expected publishers
+  (``integrity.*``); an unexpected one makes the topic untrusted, reported and ignored;
+- every refused or ignored input is counted.
 """
 import math
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from std_msgs.msg import Bool
 
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose
+from quad_msgs_tools.integrity import PublisherGuard
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
 from quad_msgs_tools.node_utils import check_envelope, Param
 
@@ -33,6 +39,13 @@ COMMON_PARAMS = [
     Param('envelope.z_min_m', 0.0, 'Lowest z of a position reference [m]', min=-1.0, max=100.0),
     Param('envelope.z_max_m', 10.0, 'Highest z of a position reference [m]', min=0.1,
           max=1e4),
+    Param('integrity.enable', [''], 'Nodes allowed to publish <layer>/enable ([""]: not '
+          'checked; the graph sets [executive])', read_only=True),
+    Param('integrity.position_ref', [''], 'Nodes allowed to publish position_ref',
+          read_only=True),
+    Param('integrity.attitude_cmd', [''], 'Nodes allowed to publish attitude_cmd',
+          read_only=True),
+    Param('integrity.thrust_cmd', [''], 'Nodes allowed to publish thrust_cmd', read_only=True),
 ]
 
 
@@ -65,8 +78,21 @@ class LayerNode(ManagedNode):
         self.vehicle = self.load_vehicle()
         self.design = load_design(self.vehicle, self.progress)
         self.enabled = bool(self.cfg['enabled_at_start'])
-        self.sub(Bool, topics.enable_topic(self.LAYER), self._on_enable, qos.LATCHED)
+        c = self.cfg
+        self.guard = PublisherGuard(self, {
+            self.resolve_topic_name(topics.enable_topic(self.LAYER)):
+                [n for n in c['integrity.enable'] if n],
+            self.resolve_topic_name(topics.POSITION_REF):
+                [n for n in c['integrity.position_ref'] if n],
+            self.resolve_topic_name(topics.ATTITUDE_CMD):
+                [n for n in c['integrity.attitude_cmd'] if n],
+            self.resolve_topic_name(topics.THRUST_CMD):
+                [n for n in c['integrity.thrust_cmd'] if n]}, self.on_trust_changed)
+        self.counts: dict[str, int] = {}
+        self.guarded_sub(Bool, topics.enable_topic(self.LAYER), self._on_enable, qos.LATCHED)
         self.configure_layer()
+        if self.guard.expected:
+            self.timer(0.5, self.guard.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'{self.LAYER} layer configured ({self.vehicle_info.name} '
                                f'design, {"enabled" if self.enabled else "disabled"})')
 
@@ -74,6 +100,28 @@ class LayerNode(ManagedNode):
         """Subclass set-up: controllers, publishers, subscriptions, timers."""
 
     # --- helpers ---------------------------------------------------------------------------
+    def guarded_sub(self, msg_type, topic: str, callback, qos_profile):
+        """A subscription whose messages are taken only while the topic is trusted (the
+        integrity check of quad_msgs_tools.integrity; unchecked topics are always trusted)."""
+        resolved = self.resolve_topic_name(topic)
+
+        def cb(msg, _cb=callback, _t=resolved):
+            if self.guard.trusted(_t):
+                _cb(msg)
+            else:
+                self.count('ignored ' + _t)
+        return self.sub(msg_type, topic, cb, qos_profile, event_callbacks=(
+            SubscriptionEventCallbacks(matched=self.guard.matched_callback(resolved))
+            if resolved in self.guard.expected else None))
+
+    def on_trust_changed(self, topic: str, trusted: bool) -> None:
+        """Hook: a topic became untrusted (an unexpected publisher) or trusted again."""
+
+    def count(self, what: str) -> None:
+        """Count a refused or ignored input (published in the health status)."""
+        self.counts[what] = self.counts.get(what, 0) + 1
+
+
     def _on_enable(self, msg: Bool) -> None:
         if bool(msg.data) == self.enabled:
             return
@@ -85,7 +133,9 @@ class LayerNode(ManagedNode):
         """Hook for subclasses (reset filters, forget references)."""
 
     def refuse(self, what: str, reason: str) -> None:
-        self.diag.report(DiagnosticStatus.ERROR, f'{what} refused: {reason}', name=what)
+        self.count(f'refused {what}')
+        self.diag.report_throttled(DiagnosticStatus.ERROR, f'{what} refused: {reason}',
+                                   name=what, refused=self.counts[f'refused {what}'])
         self.get_logger().warning(f'{what} refused: {reason}',
                                   throttle_duration_sec=1.0)
 

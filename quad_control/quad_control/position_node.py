@@ -18,15 +18,17 @@ Parameters (ros2_ws/config/control.yaml)
 With no reference yet the layer holds the position and yaw it had when enabled. The derivative
 filter restarts at the measured position on every enable (no derivative kick).
 """
+import math
+
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, QuaternionStamped
 from nav_msgs.msg import Odometry
-import numpy as np
 
 from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import euler_from_quat, quat_from_euler, quat_from_msg, quat_to_msg
 from quad_msgs_tools.node_utils import Freshness, run_node
+from quad_plant.core.envelope import check_state
 
 
 class PositionControllerNode(LayerNode):
@@ -62,9 +64,9 @@ class PositionControllerNode(LayerNode):
     def _on_odom(self, msg: Odometry) -> None:
         try:
             q = quat_from_msg(msg.pose.pose.orientation)
-            x, y = float(msg.pose.pose.position.x), float(msg.pose.pose.position.y)
-            if not np.isfinite(x) or not np.isfinite(y):
-                raise ValueError('position not finite')
+            p = msg.pose.pose.position
+            check_state(position_m=(p.x, p.y, p.z))
+            x, y = float(p.x), float(p.y)
         except ValueError as exc:
             self.refuse('odom', str(exc))
             return
@@ -79,6 +81,11 @@ class PositionControllerNode(LayerNode):
             self.pdt1.reset(x, y)
             self._reset_filter = False
         out = self.pdt1.update(x, y, yaw, *self.ref)
+        if not all(math.isfinite(v) for v in (out.roll_ref_rad, out.pitch_ref_rad,
+                                              out.yaw_ref_rad)):
+            self._reset_filter = True        # never published: the filter restarts from here
+            self.refuse('attitude', 'the position law produced a non-finite attitude: reset')
+            return
         self.ticks += 1
         self.saturated_ticks += bool(out.saturated)
         cmd = QuaternionStamped()

@@ -18,8 +18,8 @@ import yaml
 from quad_msgs_tools.node_utils import ConfigError, spin_until_stopped, STOP
 
 
-def _cli_args(namespace: str, spec: dict) -> list[str]:
-    args = ['--ros-args', '-r', f'__ns:={namespace}']
+def _cli_args(namespace: str, name: str, spec: dict) -> list[str]:
+    args = ['--ros-args', '-r', f'__ns:={namespace}', '-r', f'__node:={name}']
     for f in spec.get('files', []):
         args += ['--params-file', str(f)]
     for k, v in (spec.get('params') or {}).items():
@@ -48,9 +48,9 @@ def main(argv: list[str] | None = None) -> int:
     code = 0
     try:
         executor = make_executor()
-        for module, _name, spec in args.node:
+        for module, name, spec in args.node:
             cls = importlib.import_module(module).NODE_CLASS
-            node = cls(cli_args=_cli_args(args.namespace, yaml.safe_load(spec) or {}))
+            node = cls(cli_args=_cli_args(args.namespace, name, yaml.safe_load(spec) or {}))
             nodes.append(node)
             executor.add_node(node)
         autostart_all(nodes)      # nodes started with autostart:=false wait for the manager

@@ -13,6 +13,7 @@ import numpy as np
 from sensor_msgs.msg import JointState
 
 from quad_msgs_tools.topics import ROTOR_NAMES
+from quad_plant.core.envelope import STATE_BOUNDS
 
 
 def stamp_to_ns(stamp: Time) -> int:
@@ -42,8 +43,8 @@ def quat_from_msg(msg: Quaternion) -> np.ndarray:
     if not np.all(np.isfinite(q)):
         raise ValueError('quaternion has non-finite components')
     n = float(np.linalg.norm(q))
-    if not 0.9 < n < 1.1:
-        raise ValueError(f'quaternion norm {n:.3f} is not 1')
+    if abs(n - 1.0) > STATE_BOUNDS.quaternion_norm_tol:
+        raise ValueError(f'quaternion norm {n:.4f} is not 1')
     return q / n
 
 
@@ -65,9 +66,10 @@ def quat_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
                      cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
 
 
-def motor_cmd_msg(stamp: Time, voltages_v: Sequence[float]) -> JointState:
-    """sensor_msgs/JointState motor command: effort = voltage [V] per rotor_1..rotor_4."""
-    return JointState(header=_header(stamp, ''), name=list(ROTOR_NAMES),
+def motor_cmd_msg(stamp: Time, voltages_v: Sequence[float], sender: str = '') -> JointState:
+    """sensor_msgs/JointState motor command: effort = voltage [V] per rotor_1..rotor_4;
+    header.frame_id names the sender (the angle layer instance in command, or 'looping')."""
+    return JointState(header=_header(stamp, sender), name=list(ROTOR_NAMES),
                       effort=[float(v) for v in voltages_v])
 
 

@@ -2,8 +2,12 @@
 
 ``DiagnosticsReporter.report(level, message, **values)`` publishes one DiagnosticStatus at once
 (refusals, timeouts); ``set_status`` keeps a periodic status that ``publish_periodic`` sends
-(e.g. loop latency percentiles, counters).
+(e.g. loop latency percentiles, counters). ``report_throttled`` is ``report`` for inputs that
+may come at any rate (a fuzzer, a broken device): at most one status per name and period of
+wall time, carrying how many were folded into it.
 """
+import time
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from quad_msgs_tools import qos
@@ -24,6 +28,7 @@ class DiagnosticsReporter:
         self._hw = hardware_id
         self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, qos.DIAGNOSTICS)
         self._periodic: dict[str, DiagnosticStatus] = {}
+        self._throttle: dict[str, tuple[float, int]] = {}   # name -> (last wall s, folded)
 
     def _status(self, level, message: str, name: str | None, values: dict) -> DiagnosticStatus:
         return DiagnosticStatus(
@@ -37,6 +42,18 @@ class DiagnosticsReporter:
         arr = DiagnosticArray(status=[self._status(level, message, name, values)])
         arr.header.stamp = self._node.get_clock().now().to_msg()
         self._pub.publish(arr)
+
+    def report_throttled(self, level, message: str, name: str, period_s: float = 0.5,
+                         **values) -> None:
+        """``report``, at most once per ``period_s`` (wall) for ``name``; the reports folded in
+        since the last one are counted in ``suppressed``."""
+        now = time.monotonic()
+        last, folded = self._throttle.get(name, (-1e9, 0))
+        if now - last < period_s:
+            self._throttle[name] = (last, folded + 1)
+            return
+        self._throttle[name] = (now, 0)
+        self.report(level, message, name=name, suppressed=folded, **values)
 
     def set_status(self, key: str, level, message: str, **values) -> None:
         """Keep a status to be sent by publish_periodic (health summaries)."""

@@ -122,12 +122,33 @@ def declared_parameters(module: str) -> set[str] | None:
     return names
 
 
-def _params_files(node: dict) -> list[Path]:
+def _params_files(node: dict, run_dir: Path | None = None) -> list[Path]:
+    """The node's parameter files. With ``params_of: OTHER`` (a second instance of a node,
+    e.g. the standby angle layer) OTHER's sections of those files are used: a copy with the
+    sections renamed to this node is written to ``<run dir>/params/`` (one source of truth,
+    the instances never drift apart)."""
     out = []
     for f in node.get('params', []):
         p = Path(f)
         out.append(p if p.is_absolute() else WS / 'config' / p)
-    return out
+    other = node.get('params_of')
+    if not other or run_dir is None:
+        return out
+    renamed = []
+    for p in out:
+        data = yaml.safe_load(p.read_text()) or {}
+        sections = {}
+        for key, value in data.items():
+            head, _, name = str(key).rpartition('/')
+            if name == other:
+                sections[f'{head}/{node["name"]}' if head else node['name']] = value
+        if not sections:
+            raise GraphError(f'{p}: no section for {other!r} (params_of of {node["name"]})')
+        q = run_dir / 'params' / f'{node["name"]}.{p.name}'
+        q.parent.mkdir(parents=True, exist_ok=True)
+        q.write_text(yaml.safe_dump(sections, default_flow_style=False))
+        renamed.append(q)
+    return renamed
 
 
 def _node_params(n: dict, overrides: dict[str, dict], run_dir: Path) -> dict:
@@ -245,8 +266,9 @@ def build_processes(spec: dict, run_dir: Path, overrides: dict[str, dict], env: 
         if composed and n in flight:
             continue
         params = _node_params(n, overrides, run_dir)
-        argv = node_argv(n['module'], params_files=_params_files(n), params=params,
+        argv = node_argv(n['module'], params_files=_params_files(n, run_dir), params=params,
                          namespace=ns, use_sim_time=n.get('use_sim_time', True),
+                         node_name=n['name'],
                          extra=[str(a).format(run_dir=run_dir, ws=WS) for a in n.get('args', [])])
         procs.append((n, NodeProcess(argv, run_dir / f'{n["name"]}.log', env=env)))
     if composed and flight:
@@ -255,7 +277,7 @@ def build_processes(spec: dict, run_dir: Path, overrides: dict[str, dict], env: 
             params = _node_params(n, overrides, run_dir)
             params['use_sim_time'] = n.get('use_sim_time', True)
             argv += ['--node', n['module'], n['name'], yaml.safe_dump(
-                {'files': [str(f) for f in _params_files(n)], 'params': params},
+                {'files': [str(f) for f in _params_files(n, run_dir)], 'params': params},
                 default_flow_style=True).strip()]
         # start it where the first flight node stood, so the recorder still starts first
         first = spec['nodes'].index(flight[0])

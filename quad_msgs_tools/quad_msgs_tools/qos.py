@@ -1,21 +1,42 @@
 """Named QoS profiles of the topic contract (DESIGN.md).
 
 - SENSOR: reliable, keep last 10 -- the plant's state must not be dropped silently.
-- SENSOR_PUB: the same with a history of 100 on the publisher side, so a reader that falls
-  behind for a moment (the recorder on a loaded machine) is served from the publisher's history
-  instead of losing samples; control subscribers keep depth 10 and so never work off a backlog.
+- SENSOR_PUB: the publishers of the 500/100 Hz streams (imu, odom, rotor_state, motor_cmd,
+  thrust_cmd, attitude_cmd): a history of 100, so a reader that falls behind for a moment (the
+  recorder on a loaded machine) is served from the publisher's history instead of losing
+  samples (control subscribers keep depth 10 and so never work off a backlog); and liveness:
+  an offered deadline of 100 ms (>= every stream's period) and AUTOMATIC liveliness with a 1 s
+  lease, so a supervising subscriber is told when a stream stops or its writer dies.
+- SUPERVISION: the supervising subscriptions (the executive's of motor_cmd, thrust_cmd,
+  attitude_cmd; the standby angle layer's of motor_cmd): requests that deadline and lease and
+  gets the deadline-missed and liveliness-changed events. Control subscribers request neither
+  (SENSOR, COMMAND), so a publisher without a deadline (a replayed old bag, a test probe) still
+  reaches them.
 - COMMAND: reliable, keep last 10 -- motor/thrust/attitude commands and references.
 - LATCHED: reliable, transient local, depth 1 -- state, mode, enable and planned_path topics:
   a late joiner sees the current value.
 - CLOCK: reliable, keep last 1 -- /clock (a stale sim time is never worth delivering).
 """
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.duration import Duration
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                       ReliabilityPolicy)
+
+#: offered / requested deadline of the streams, and the writers' liveliness lease
+STREAM_DEADLINE = Duration(seconds=0.1)
+LIVELINESS_LEASE = Duration(seconds=1.0)
 
 SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 SENSOR_PUB = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                         reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
+                        durability=DurabilityPolicy.VOLATILE, deadline=STREAM_DEADLINE,
+                        liveliness=LivelinessPolicy.AUTOMATIC,
+                        liveliness_lease_duration=LIVELINESS_LEASE)
+SUPERVISION = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE, deadline=STREAM_DEADLINE,
+                         liveliness=LivelinessPolicy.AUTOMATIC,
+                         liveliness_lease_duration=LIVELINESS_LEASE)
 COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,

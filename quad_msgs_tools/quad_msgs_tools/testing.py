@@ -17,9 +17,13 @@ CONFIG_DIR = REPO / 'ros2_ws' / 'config'
 
 def node_argv(module: str, *, params_files: Sequence[Path | str] = (),
               params: dict[str, Any] | None = None, namespace: str = '/quad',
-              use_sim_time: bool = True, extra: Sequence[str] = ()) -> list[str]:
-    """The command line of ``python -m module --ros-args ...`` with params files and overrides."""
+              use_sim_time: bool = True, extra: Sequence[str] = (),
+              node_name: str = '') -> list[str]:
+    """The command line of ``python -m module --ros-args ...`` with params files and overrides
+    (``node_name``: the node's name, remapped with ``__node``; '' = the module's default)."""
     argv = [sys.executable, '-m', module, *extra, '--ros-args', '-r', f'__ns:={namespace}']
+    if node_name:
+        argv += ['-r', f'__node:={node_name}']
     for f in params_files:
         argv += ['--params-file', str(f)]
     argv += ['-p', f'use_sim_time:={"true" if use_sim_time else "false"}']

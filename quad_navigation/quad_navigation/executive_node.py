@@ -6,9 +6,20 @@ the landing detector, the loop watchdog, the Moore outputs), the same object the
 (quad_navigation.core.batch_mission) drives. This node turns messages into its calls on a 50 Hz
 sim-time timer and its effects into messages. docs/executive.md has the mode walk-through.
 
-Lifecycle: managed (quad_msgs_tools.lifecycle); on activation it publishes the mode and every
-enable; ``takeoff`` is refused until the ``takeoff_nodes`` are active (their lifecycle state,
-from transition events and a 1 Hz wall-clock get_state poll), naming the missing one.
+Lifecycle: managed (quad_msgs_tools.lifecycle). On activation it publishes nothing until the
+first odom sample: on the ground it starts LANDED, with the vehicle airborne (a restarted
+executive) POSITION:HOLD at the current pose (ExecutiveController.resume), then the mode and
+every enable. ``takeoff`` is refused until the ``takeoff_nodes`` are active (their lifecycle
+state, from transition events and a 1 Hz wall-clock get_state poll), naming the missing one.
+
+Supervision (quad_navigation.core.supervision, docs/executive.md "Faults"): the output streams
+of the flight nodes (odom, motor_cmd by its sender, thrust_cmd, attitude_cmd by the layer the
+mode enables; the executive's own commands are not counted) are watched while the mode expects
+them, on sim and wall time (StreamMonitor, checked every tick and every 20 ms of wall time);
+a lost node gets the fault table's response; it is back when its stream resumes or its
+lifecycle answers 'active' again (transition event, or a get_state answer asked after the
+loss). The streams' QoS deadline-missed and liveliness-changed events are reported too. A node
+other than the expected angle instance commanding the motors is reported (a standby took over).
 
 Publishes
     mode               std_msgs/String (transient local)  MODE or MODE:SUB, e.g. LANDED, TAKE_OFF,
@@ -17,7 +28,8 @@ Publishes
                                                    LOOPING:ARMING|LIFT_OFF|...|CONTROL_ACTIVATION,
                                                    LANDING, FAILSAFE:DESCENT|LAST_RESORT
     <layer>/enable     std_msgs/Bool (transient local)  angle, height, position, navigation,
-                                                   looping = layer_enables(mode)
+                                                   looping = layer_enables(mode); on change
+                                                   and every 0.2 s (sim)
                                                    (LOOPING:ARMING keeps angle/height/
                                                    position on, see docs/executive.md)
     position_ref       geometry_msgs/PoseStamped       on every change and again every
@@ -39,9 +51,11 @@ Subscribes
     planned_path       nav_msgs/Path (transient local)  plan start (guard) and end (hold after it)
     goal_pose          geometry_msgs/PoseStamped       a position request (GOAL event)
     /joy               sensor_msgs/Joy                 sticks (fly-by-wire) and buttons
-    <node>/transition_event  lifecycle_msgs/TransitionEvent  of each of ``takeoff_nodes``
+    motor_cmd, thrust_cmd, attitude_cmd  (QoS SUPERVISION) supervision of the layers' streams
+    <node>/transition_event  lifecycle_msgs/TransitionEvent  of the takeoff and supervised nodes
 Calls
-    <node>/get_state   lifecycle_msgs/GetState         each of ``takeoff_nodes``, 1 Hz wall clock
+    <node>/get_state   lifecycle_msgs/GetState         the takeoff and supervised nodes, 1 Hz
+                                                       wall clock
 Services (std_srvs/Trigger; success=false + the reason when refused, mode unchanged)
     takeoff, land, flip, execute_mission, set_mode_position, set_mode_fly_by_wire, failsafe
 Parameters (ros2_ws/config/navigation.yaml)
@@ -51,9 +65,13 @@ Parameters (ros2_ws/config/navigation.yaml)
     mission_start_tolerance_m, loop_arm_timeout_s, loop_timeout_s, failsafe_thrust_fraction,
     joy.enabled, joy.timeout_s, joy.axis_roll|pitch|yaw|throttle,
     joy.scale_roll|pitch|yaw|throttle, joy.deadband, joy.button_takeoff|land|flip|mode,
-    fbw.v_max_m_s, fbw.k_v_rad_per_m_s, fbw.throttle_rate_m_s, fbw.yaw_rate_rad_s
+    fbw.v_max_m_s, fbw.k_v_rad_per_m_s, fbw.throttle_rate_m_s, fbw.yaw_rate_rad_s,
+    supervision.enabled, supervision.<plant|angle|height|position|navigation|looping> (the
+    graph's node names; '' = not supervised), supervision.plant_wall_timeout_s
 """
+from collections import deque
 import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, QuaternionStamped, TwistStamped, WrenchStamped
@@ -61,18 +79,20 @@ from lifecycle_msgs.msg import TransitionEvent
 from lifecycle_msgs.srv import GetState
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
-from sensor_msgs.msg import Joy
+from rclpy.event_handler import SubscriptionEventCallbacks
+from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
 from quad_msgs_tools import qos, topics
-from quad_msgs_tools.convert import parse_pose, pose_msg
+from quad_msgs_tools.convert import parse_pose, pose_msg, stamp_to_ns
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE, STATE_LABELS
 from quad_msgs_tools.node_utils import check_envelope, Param, run_node
 from quad_navigation.core.executive import Event, LAYERS, PositionRequest
 from quad_navigation.core.executive_controller import (ExecutiveConfig, ExecutiveController,
                                                        VehicleSample)
 from quad_navigation.core.fly_by_wire import apply_deadband, FlyByWireConfig, StickInput
+from quad_navigation.core.supervision import expected_streams, StreamMonitor, Supervised
 from quad_navigation.node_common import attitude_cmd_msg, Freshness, parse_odom
 
 _LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
@@ -134,7 +154,30 @@ _PARAMS = [
           min=0.0, max=3.0),
     Param('fbw.yaw_rate_rad_s', 0.8, 'Yaw-reference rate at full yaw stick [rad/s]', min=0.0,
           max=3.0),
+    Param('supervision.enabled', True, 'Watch the flight nodes\' streams and apply the fault '
+          'table', read_only=True),
+    Param('supervision.plant', 'plant_sim', 'Node producing odom (lifecycle name; "" = not '
+          'supervised)', read_only=True),
+    Param('supervision.angle', 'angle_controller', 'The angle layer (motor_cmd)',
+          read_only=True),
+    Param('supervision.height', 'height_controller', 'The height layer (thrust_cmd)',
+          read_only=True),
+    Param('supervision.position', 'position_controller', 'The position layer (attitude_cmd)',
+          read_only=True),
+    Param('supervision.navigation', 'navigation', 'The navigation layer (attitude_cmd)',
+          read_only=True),
+    Param('supervision.looping', 'looping', 'The looping node (motor_cmd during a flip)',
+          read_only=True),
+    Param('supervision.plant_wall_timeout_s', 1.0, 'No odom and no sim-time advance for this '
+          'long (wall): the simulator (or the estimator) is reported lost [s]', min=0.1,
+          max=60.0),
 ]
+
+#: every enable is published again this often (sim) [s]: a layer that missed one, or was told
+#: otherwise by a stray publisher, gets the executive's word again (issue 10)
+ENABLE_REASSERT_S = 0.2
+#: motor_cmd senders that are the looping node (header.frame_id; quad_msgs_tools.convert)
+_LOOPING_SENDERS = ('looping',)
 
 
 class ExecutiveNode(ManagedNode):
@@ -151,7 +194,7 @@ class ExecutiveNode(ManagedNode):
             deadband=c['joy.deadband'], scale_x=c['joy.scale_pitch'],
             scale_y=c['joy.scale_roll'], scale_throttle=c['joy.scale_throttle'],
             throttle_rate_m_s=c['fbw.throttle_rate_m_s'])
-        self.ctl = ExecutiveController(ExecutiveConfig(
+        self.exe_cfg = ExecutiveConfig(
             weight_n=vehicle.mass_kg * vehicle.gravity_m_s2,
             takeoff_height_m=c['takeoff_height_m'], takeoff_tolerance_m=c['takeoff_tolerance_m'],
             safe_altitude_m=c['safe_altitude_m'], land_rate_m_s=c['land_rate_m_s'],
@@ -160,7 +203,10 @@ class ExecutiveNode(ManagedNode):
             mission_start_tolerance_m=c['mission_start_tolerance_m'],
             loop_arm_timeout_s=c['loop_arm_timeout_s'], loop_timeout_s=c['loop_timeout_s'],
             failsafe_thrust_fraction=c['failsafe_thrust_fraction'],
-            yaw_rate_rad_s=c['fbw.yaw_rate_rad_s'], deadband=c['joy.deadband'], fbw=fbw_cfg))
+            yaw_rate_rad_s=c['fbw.yaw_rate_rad_s'], deadband=c['joy.deadband'], fbw=fbw_cfg)
+        # a placeholder until the first odom sample decides where it starts (resume)
+        self.ctl = ExecutiveController(self.exe_cfg)
+        self.started = False
         self.odom_fresh = Freshness('odom', c['odom_timeout_s'])
         self.ref_pub_s = -1e9
         self.joy_axes: list[float] = []
@@ -168,14 +214,15 @@ class ExecutiveNode(ManagedNode):
         self.joy_s = -1e9
         self.label = ''
         self.enables: dict[str, bool | None] = {name: None for name in LAYERS}
+        self.enables_pub_s = -1e9
 
         self.pub_mode = self.pub(String, topics.MODE, qos.LATCHED)
         self.pub_enable = {name: self.pub(Bool, topics.enable_topic(name), qos.LATCHED)
                            for name in LAYERS}
         self.pub_ref = self.pub(PoseStamped, topics.POSITION_REF, qos.COMMAND)
         self.pub_vel = self.pub(TwistStamped, topics.VELOCITY_REF, qos.COMMAND)
-        self.pub_att = self.pub(QuaternionStamped, topics.ATTITUDE_CMD, qos.COMMAND)
-        self.pub_thrust = self.pub(WrenchStamped, topics.THRUST_CMD, qos.COMMAND)
+        self.pub_att = self.pub(QuaternionStamped, topics.ATTITUDE_CMD, qos.SENSOR_PUB)
+        self.pub_thrust = self.pub(WrenchStamped, topics.THRUST_CMD, qos.SENSOR_PUB)
 
         self.sub(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
         self.sub(String, topics.state_topic('height'), self._on_height, qos.LATCHED)
@@ -185,37 +232,56 @@ class ExecutiveNode(ManagedNode):
         self.sub(PoseStamped, topics.GOAL_POSE, self._on_goal, qos.COMMAND)
         if c['joy.enabled']:
             self.sub(Joy, topics.JOY, self._on_joy, qos.COMMAND)
-        ctl = self.ctl
-        services = {
-            topics.SRV_TAKEOFF: lambda: ctl.takeoff(self.now_s(), self._missing_layers()),
-            topics.SRV_LAND: lambda: ctl.request(Event.LAND, self.now_s()),
-            topics.SRV_FLIP: lambda: ctl.flip(self.now_s()),
-            topics.SRV_EXECUTE_MISSION: lambda: ctl.execute_mission(self.now_s()),
-            topics.SRV_SET_MODE_POSITION: lambda: ctl.request(Event.SET_POSITION, self.now_s()),
-            topics.SRV_SET_MODE_FLY_BY_WIRE: lambda: ctl.request(Event.SET_FLY_BY_WIRE,
-                                                                 self.now_s()),
-            topics.SRV_FAILSAFE: lambda: ctl.request(Event.FAILSAFE, self.now_s()),
+        services = {   # self.ctl is replaced when the executive starts (resume)
+            topics.SRV_TAKEOFF: lambda: self.ctl.takeoff(self.now_s(), self._missing_layers()),
+            topics.SRV_LAND: lambda: self.ctl.request(Event.LAND, self.now_s()),
+            topics.SRV_FLIP: lambda: self.ctl.flip(self.now_s()),
+            topics.SRV_EXECUTE_MISSION: lambda: self.ctl.execute_mission(self.now_s()),
+            topics.SRV_SET_MODE_POSITION: lambda: self.ctl.request(Event.SET_POSITION,
+                                                                   self.now_s()),
+            topics.SRV_SET_MODE_FLY_BY_WIRE: lambda: self.ctl.request(Event.SET_FLY_BY_WIRE,
+                                                                      self.now_s()),
+            topics.SRV_FAILSAFE: lambda: self.ctl.request(Event.FAILSAFE, self.now_s()),
         }
         for name, fn in services.items():
             self.service(Trigger, name, self._trigger(name, fn), inactive=self._inactive)
         self.timer(1.0 / c['rate_hz'], self._tick)
-        # lifecycle states of the layers take-off needs: transition events + a 1 Hz wall-clock
-        # poll of get_state (sim time may be held at 0 while the graph comes up)
-        self.node_states: dict[str, str] = {n: 'unknown' for n in c['takeoff_nodes']}
+        # lifecycle states of the layers take-off needs and of the supervised nodes:
+        # transition events + a 1 Hz wall-clock poll of get_state (sim time may be held at 0
+        # while the graph comes up, and stops with a dead simulator)
+        self.supervised = {node: c[f'supervision.{node.value}'] for node in Supervised} \
+            if c['supervision.enabled'] else {}
+        self.supervised = {k: v for k, v in self.supervised.items() if v}
+        watched = list(dict.fromkeys(list(c['takeoff_nodes']) + list(self.supervised.values())))
+        self.node_states: dict[str, str] = {n: 'unknown' for n in watched}
         self._state_pending: set[str] = set()
-        self._state_clients = {n: self.client(GetState, f'{n}/get_state')
-                               for n in c['takeoff_nodes']}
-        for n in c['takeoff_nodes']:
+        self._state_clients = {n: self.client(GetState, f'{n}/get_state') for n in watched}
+        for n in watched:
             self.sub(TransitionEvent, f'{n}/transition_event',
-                     lambda m, n=n: self._on_transition_event(n, m), 10)
+                     lambda m, n=n: self._on_node_state(n, STATE_LABELS.get(
+                         m.goal_state.id, m.goal_state.label), time.monotonic()), 10)
         self.timer(1.0, self._poll_node_states, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._configure_supervision()
 
     def activate(self) -> None:
         self.enables = {name: None for name in LAYERS}   # publish every enable again
         self.label = ''
-        self._apply_outputs()
+        self.started = False
         self._poll_node_states()
-        self.get_logger().info(f'executive active in {self.label}')
+        self.diag.report(DiagnosticStatus.OK, 'active: waiting for the first odom sample to '
+                         'start (LANDED on the ground, else POSITION:HOLD)', name='start')
+        self.get_logger().info('executive active: waiting for odom to start')
+
+    def _start(self, sample: VehicleSample) -> None:
+        """The first odom sample after activation: start on the ground or holding the air."""
+        old = self.ctl
+        self.ctl = ExecutiveController.resume(self.exe_cfg, sample, self.now_s())
+        for attr in ('height_state', 'nav_state', 'loop_state', 'plan_start', 'plan_end'):
+            setattr(self.ctl, attr, getattr(old, attr))
+        self.ctl.lost = dict(old.lost)
+        self.started = True
+        self._apply_outputs()
+        self.get_logger().info(f'executive started in {self.label}')
 
     # --- helpers ---------------------------------------------------------------------------
     def _inactive(self, request, response):
@@ -229,6 +295,10 @@ class ExecutiveNode(ManagedNode):
 
     def _trigger(self, name, fn):
         def cb(request, response):
+            if not self.started:
+                response.success = False
+                response.message = 'the executive is starting: no vehicle state (odom) yet'
+                return response
             self._refresh()
             ok, message = fn()
             self._apply_outputs()
@@ -252,12 +322,14 @@ class ExecutiveNode(ManagedNode):
                 tw.twist.linear.x, tw.twist.linear.y, tw.twist.angular.z = e.value
                 self.pub_vel.publish(tw)
             elif e.kind == 'attitude_cmd':
+                self.own_cmds.append((topics.ATTITUDE_CMD, stamp_to_ns(stamp)))
                 self.pub_att.publish(attitude_cmd_msg(stamp, *e.value))
             elif e.kind == 'thrust_cmd':
                 w = WrenchStamped()
                 w.header.stamp = stamp
                 w.header.frame_id = topics.BODY_FRAME
                 w.wrench.force.z = float(e.value)
+                self.own_cmds.append((topics.THRUST_CMD, stamp_to_ns(stamp)))
                 self.pub_thrust.publish(w)
             elif e.kind == 'diag':
                 level, name, message, values = e.value
@@ -270,15 +342,21 @@ class ExecutiveNode(ManagedNode):
                     self.get_logger().warning(text)
                 else:
                     self.get_logger().error(text)
+        reassert = self.now_s() - self.enables_pub_s >= ENABLE_REASSERT_S
         for name, on in self.ctl.enables().items():
-            if self.enables[name] != on:
+            if self.enables[name] != on or reassert:
                 self.enables[name] = on
                 self.pub_enable[name].publish(Bool(data=on))
+        if reassert:
+            self.enables_pub_s = self.now_s()
         label = self.ctl.label()
         if label != self.label:
             self.label = label
             self.pub_mode.publish(String(data=label))
             self.get_logger().info(f'mode {label}')
+        if self.supervised:
+            self.monitor.expect(expected_streams(self.ctl.enables(), label), self.now_s(),
+                                time.monotonic())
 
     def _publish_ref(self, ref) -> None:
         self.pub_ref.publish(pose_msg(self.get_clock().now().to_msg(), topics.WORLD_FRAME, *ref))
@@ -289,36 +367,159 @@ class ExecutiveNode(ManagedNode):
                 if self.node_states.get(n) != 'active']
 
     # --- lifecycle states of the nodes the executive needs ---------------------------------
-    def _on_transition_event(self, node: str, msg: TransitionEvent) -> None:
-        self.node_states[node] = STATE_LABELS.get(msg.goal_state.id, msg.goal_state.label)
+    def _on_node_state(self, node: str, label: str, asked_wall: float) -> None:
+        """A node's lifecycle state (a transition event, or a get_state answer to a request
+        sent at ``asked_wall``): a lost node that is active again (asked after the loss) is
+        back."""
+        self.node_states[node] = label
+        if label != 'active' or not self.started:
+            return
+        for sup, name in self.supervised.items():
+            # a lost layer is disabled, so only its lifecycle can say it is back; the plant's
+            # odom is always expected: it is back when odom flows (a stream sample)
+            if sup is Supervised.PLANT:
+                continue
+            if name == node and sup in self.ctl.lost and asked_wall > self.lost_wall.get(sup, 0):
+                self._node_back(sup, f'{node} is active again (lifecycle)')
 
     def _poll_node_states(self) -> None:
-        """Ask every needed node for its lifecycle state (answers update node_states)."""
+        """Ask every watched node for its lifecycle state (answers update node_states)."""
         for n, cli in self._state_clients.items():
             if not cli.service_is_ready():
                 self.node_states[n] = 'unknown'
                 continue
             if n in self._state_pending:
                 continue
+            asked = time.monotonic()
             fut = cli.call_async(GetState.Request())
             self._state_pending.add(n)
 
-            def done(f, n=n):
+            def done(f, n=n, asked=asked):
                 self._state_pending.discard(n)
                 if f.exception() is None and f.result() is not None:
-                    self.node_states[n] = f.result().current_state.label
+                    self._on_node_state(n, f.result().current_state.label, asked)
             fut.add_done_callback(done)
+
+    # --- supervision (quad_navigation.core.supervision) ------------------------------------
+    def _configure_supervision(self) -> None:
+        self.monitor = StreamMonitor()
+        self.lost_wall: dict[Supervised, float] = {}
+        self.own_cmds: deque = deque(maxlen=64)     # (topic, stamp ns) the executive sent
+        self.motor_sender = ''
+        self.last_odom_wall = time.monotonic()
+        self.last_sim_seen = (self.now_s(), time.monotonic())
+        self.plant_reported = False
+        if not self.supervised:
+            return
+
+        def events(topic):
+            return SubscriptionEventCallbacks(
+                deadline=lambda ev, t=topic: self._on_deadline(t, ev),
+                liveliness=lambda ev, t=topic: self._on_liveliness(t, ev))
+        self.sub(JointState, topics.MOTOR_CMD, self._on_motor_seen, qos.SUPERVISION,
+                 event_callbacks=events(topics.MOTOR_CMD))
+        self.sub(WrenchStamped, topics.THRUST_CMD, self._on_thrust_seen, qos.SUPERVISION,
+                 event_callbacks=events(topics.THRUST_CMD))
+        self.sub(QuaternionStamped, topics.ATTITUDE_CMD, self._on_attitude_seen,
+                 qos.SUPERVISION, event_callbacks=events(topics.ATTITUDE_CMD))
+        self.timer(0.02, self._supervise, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _stream_sample(self, node: Supervised) -> None:
+        if node is Supervised.PLANT:
+            self.last_odom_wall = time.monotonic()
+            if self.plant_reported:
+                self.plant_reported = False
+                self.diag.report(DiagnosticStatus.OK, 'odom flows again', name='supervision')
+        if node not in self.supervised or not self.started:
+            return
+        if self.monitor.sample(node, self.now_s(), time.monotonic()):
+            self._node_back(node, 'its stream resumed')
+
+    def _own(self, topic: str, stamp) -> bool:
+        return (topic, stamp_to_ns(stamp)) in self.own_cmds
+
+    def _on_motor_seen(self, msg: JointState) -> None:
+        sender = msg.header.frame_id
+        if sender in _LOOPING_SENDERS:
+            self._stream_sample(Supervised.LOOPING)
+            return
+        if sender != self.motor_sender:
+            if self.motor_sender and sender:
+                self.diag.report(DiagnosticStatus.WARN, f'motor_cmd now from {sender} (was '
+                                 f'{self.motor_sender}): a standby took command',
+                                 name='supervision', sender=sender)
+                self.get_logger().warning(f'motor_cmd now from {sender}')
+            self.motor_sender = sender
+        self._stream_sample(Supervised.ANGLE)
+
+    def _on_thrust_seen(self, msg: WrenchStamped) -> None:
+        if not self._own(topics.THRUST_CMD, msg.header.stamp):
+            self._stream_sample(Supervised.HEIGHT)
+
+    def _on_attitude_seen(self, msg: QuaternionStamped) -> None:
+        if self._own(topics.ATTITUDE_CMD, msg.header.stamp):
+            return
+        # attributed to the layer that commands the attitude in this mode
+        mode = self.label.split(':', 1)[0]
+        self._stream_sample(Supervised.NAVIGATION if mode in ('FLY_BY_WIRE', 'TRAJECTORY')
+                            else Supervised.POSITION)
+
+    def _on_deadline(self, topic: str, ev) -> None:
+        # informative: the layers stop publishing when disabled, so a missed deadline is only
+        # news while the stream is expected (the StreamMonitor decides)
+        self.get_logger().debug(f'{topic}: requested deadline missed ({ev.total_count})')
+
+    def _on_liveliness(self, topic: str, ev) -> None:
+        if ev.not_alive_count_change > 0:
+            self.diag.report(DiagnosticStatus.WARN, f'{topic}: a publisher lost its liveliness '
+                             f'(alive {ev.alive_count}, not alive {ev.not_alive_count})',
+                             name='liveliness', topic=topic, alive=ev.alive_count,
+                             not_alive=ev.not_alive_count)
+
+    def _supervise(self) -> None:
+        """The StreamMonitor's check (every tick and every 20 ms of wall time)."""
+        if not self.supervised or not self.started or not self.active:
+            return
+        now_sim, now_wall = self.now_s(), time.monotonic()
+        # a stopped simulator stops sim time itself: said on wall time (nothing else moves)
+        if now_sim != self.last_sim_seen[0]:
+            self.last_sim_seen = (now_sim, now_wall)
+        quiet = now_wall - max(self.last_odom_wall, self.last_sim_seen[1])
+        if quiet > self.cfg['supervision.plant_wall_timeout_s'] and not self.plant_reported:
+            self.plant_reported = True
+            self.diag.report(DiagnosticStatus.ERROR, f'no odom and sim time stopped for '
+                             f'{quiet:.1f} s of wall time: the simulator (or the state '
+                             'estimator) is lost', name='supervision', node='plant')
+            self.get_logger().error(f'no odom and no sim time for {quiet:.1f} s')
+        for node, why in self.monitor.check(now_sim, now_wall):
+            if node not in self.supervised:
+                continue
+            self.lost_wall[node] = now_wall
+            self.ctl.node_lost(node, now_sim, f'{self.supervised[node]}: {why}')
+            self._apply_outputs()
+
+    def _node_back(self, node: Supervised, why: str) -> None:
+        if node not in self.ctl.lost:
+            return
+        self.ctl.node_back(node, self.now_s())
+        self.get_logger().info(f'{self.supervised.get(node, node.value)} back: {why}')
+        self._apply_outputs()
 
     # --- inputs ----------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
         try:
             o = parse_odom(msg)
         except ValueError as exc:
-            self.diag.report(DiagnosticStatus.ERROR, f'odom refused: {exc}', name='odom')
+            self.diag.report_throttled(DiagnosticStatus.ERROR, f'odom refused: {exc}',
+                                       name='odom')
             return
-        self.ctl.set_state(VehicleSample(o.t_s, o.position_m, o.velocity_m_s, o.yaw_rad))
+        sample = VehicleSample(o.t_s, o.position_m, o.velocity_m_s, o.yaw_rad)
+        self.ctl.set_state(sample)
         if self.odom_fresh.touch(self.now_s()):
             self.diag.report(DiagnosticStatus.OK, 'odom fresh again', name='odom')
+        self._stream_sample(Supervised.PLANT)
+        if self.active and not self.started:
+            self._start(sample)
 
     def _on_height(self, msg: String) -> None:
         self.ctl.set_height_state(msg.data)
@@ -331,20 +532,24 @@ class ExecutiveNode(ManagedNode):
             self.ctl.set_plan(None, None)
 
     def _on_nav(self, msg: String) -> None:
-        if self.active:
+        if self.active and self.started:
             self.ctl.set_nav_state(msg.data, self.now_s())
             self._apply_outputs()
         else:
             self.ctl.nav_state = msg.data
 
     def _on_loop(self, msg: String) -> None:
-        if self.active:
+        if self.active and self.started:
             self.ctl.set_loop_state(msg.data, self.now_s())
             self._apply_outputs()
         else:
             self.ctl.loop_state = msg.data
 
     def _on_goal(self, msg: PoseStamped) -> None:
+        if not self.started:
+            self.diag.report(DiagnosticStatus.ERROR, 'goal_pose refused: the executive is '
+                             'starting (no odom yet)', name='goal_pose')
+            return
         try:
             if msg.header.frame_id not in ('', topics.WORLD_FRAME):
                 raise ValueError(f"frame_id '{msg.header.frame_id}' is not "
@@ -362,8 +567,17 @@ class ExecutiveNode(ManagedNode):
         self._apply_outputs()
 
     def _on_joy(self, msg: Joy) -> None:
-        self.joy_axes = [float(a) if math.isfinite(a) else 0.0 for a in msg.axes]
-        new_buttons = [int(b) for b in msg.buttons]
+        bad = [a for a in msg.axes if not math.isfinite(a) or abs(a) > 1.05]
+        if bad or not self.started:
+            # a broken device (or a forged message): the whole sample is refused, the sticks
+            # count as neutral once joy.timeout_s passes, no button acts
+            why = f'axes outside [-1, 1] or not finite: {bad[:4]}' if bad else \
+                'the executive is starting (no odom yet)'
+            self.diag.report_throttled(DiagnosticStatus.ERROR, f'/joy refused: {why}',
+                                       name='joy')
+            return
+        self.joy_axes = [float(a) for a in msg.axes]
+        new_buttons = [1 if b > 0 else 0 for b in msg.buttons]
         pressed = [i for i, b in enumerate(new_buttons)
                    if b and (i >= len(self.joy_buttons) or not self.joy_buttons[i])]
         self.joy_buttons = new_buttons
@@ -397,7 +611,10 @@ class ExecutiveNode(ManagedNode):
 
     # --- the 50 Hz tick --------------------------------------------------------------------
     def _tick(self) -> None:
+        if not self.started:
+            return
         now = self.now_s()
+        self._supervise()
         went_stale = self.odom_fresh.check(now)
         fresh = self.ctl.state is not None and self.odom_fresh.fresh(now)
         sticks, yaw_stick = self._sticks()

@@ -102,7 +102,7 @@ class LoopingNode(ManagedNode):
         self.odom: OdomSample | None = None
         self.height_state = ''
         self.imu_sub = None
-        self.pub_motor = self.pub(JointState, topics.MOTOR_CMD, qos.COMMAND)
+        self.pub_motor = self.pub(JointState, topics.MOTOR_CMD, qos.SENSOR_PUB)
         self.pub_state = self.pub(String, topics.state_topic('looping'), qos.LATCHED)
         self.sub(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
         self.sub(String, topics.state_topic('height'), self._on_height, qos.LATCHED)
@@ -144,7 +144,8 @@ class LoopingNode(ManagedNode):
         try:
             self.odom = parse_odom(msg)
         except ValueError as exc:
-            self.diag.report(DiagnosticStatus.ERROR, f'odom refused: {exc}', name='odom')
+            self.diag.report_throttled(DiagnosticStatus.ERROR, f'odom refused: {exc}',
+                                       name='odom')
 
     def _on_height(self, msg: String) -> None:
         self.height_state = msg.data
@@ -176,7 +177,8 @@ class LoopingNode(ManagedNode):
         try:
             q = quat_from_msg(msg.orientation)
         except ValueError as exc:
-            self.diag.report(DiagnosticStatus.ERROR, f'imu refused: {exc}', name='imu')
+            self.diag.report_throttled(DiagnosticStatus.ERROR, f'imu refused: {exc}',
+                                       name='imu')
             return
         w = msg.angular_velocity
         a = msg.linear_acceleration

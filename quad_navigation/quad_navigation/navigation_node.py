@@ -106,7 +106,7 @@ class NavigationNode(ManagedNode):
         self.odom = None
         self.v_ref_fresh = Freshness('velocity_ref', c['velocity_ref_timeout_s'])
         self.odom_fresh = Freshness('odom', c['state_timeout_s'])
-        self.pub_att = self.pub(QuaternionStamped, topics.ATTITUDE_CMD, qos.COMMAND)
+        self.pub_att = self.pub(QuaternionStamped, topics.ATTITUDE_CMD, qos.SENSOR_PUB)
         self.pub_path = self.pub(Path, topics.PLANNED_PATH, qos.LATCHED)
         self.pub_state = self.pub(String, topics.state_topic('navigation'), qos.LATCHED)
         self.sub(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)

@@ -8,7 +8,6 @@ Quaternions are [w, x, y, z] (body FLU -> world ENU); the reorder from geometry_
 quad_msgs_tools.convert, as everywhere else.
 """
 from dataclasses import dataclass
-import math
 
 from geometry_msgs.msg import QuaternionStamped
 from nav_msgs.msg import Odometry
@@ -18,15 +17,8 @@ from quad_msgs_tools import topics
 from quad_msgs_tools.convert import (euler_from_quat, quat_from_euler, quat_from_msg,
                                      quat_to_msg, stamp_to_ns)
 from quad_msgs_tools.node_utils import Freshness  # noqa: F401 - re-exported
-
-
-def rotation_matrix(q_wxyz) -> np.ndarray:
-    """Body -> world rotation matrix (3, 3) of a unit quaternion [w, x, y, z]."""
-    w, x, y, z = (float(v) for v in q_wxyz)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+from quad_plant.core.envelope import check_state
+from quad_plant.core.rotation import rotation_matrix
 
 
 @dataclass(frozen=True)
@@ -52,15 +44,15 @@ def parse_odom(msg: Odometry) -> OdomSample:
     """Validate an odom message and convert it.
 
     Raises:
-        ValueError: NaN/Inf or an invalid quaternion.
+        ValueError: NaN/Inf, a state beyond the plausibility bounds
+            (quad_plant.core.envelope) or an invalid quaternion.
     """
     q = quat_from_msg(msg.pose.pose.orientation)
     p = msg.pose.pose.position
     v = msg.twist.twist.linear
     pos = np.array([p.x, p.y, p.z], dtype=float)
     v_b = np.array([v.x, v.y, v.z], dtype=float)
-    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(v_b))):
-        raise ValueError('odom position or velocity is not finite')
+    check_state(pos, v_b)        # NaN, Inf, 1e308, 1e3 m/s: refused like a NaN
     return OdomSample(t_s=stamp_to_ns(msg.header.stamp) * 1e-9, position_m=pos,
                       velocity_m_s=rotation_matrix(q) @ v_b, q_wxyz=q,
                       yaw_rad=euler_from_quat(q)[2])
@@ -74,10 +66,3 @@ def attitude_cmd_msg(stamp, roll_rad: float, pitch_rad: float,
     msg.header.frame_id = topics.WORLD_FRAME
     msg.quaternion = quat_to_msg(quat_from_euler(roll_rad, pitch_rad, yaw_rad))
     return msg
-
-
-def wrap_angle(a: float) -> float:
-    """An angle wrapped to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-

@@ -7,7 +7,7 @@
     state_timeout_s: 0.05            # no imu for 50 ms (sim) -> safe level descent
     reference_timeout_s: 1.0
     max_attitude_ref_rad: 0.6        # refuse references tilting more than ~34 deg
-    max_thrust_n: 40.0
+    max_thrust_n: 0.0                # clamp thrust_cmd to 4 T(U_max) of the vehicle (0 = derived)
     safe_descent_thrust_fraction: 0.9
     rotor_scale_compensation: [0.0]  # [k1, k2, k3, k4] to compensate a known imbalance; [0.0] = off
 /**/height_controller:

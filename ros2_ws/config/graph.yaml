@@ -30,13 +30,20 @@ nodes:
     set: {real_time_factor: 3.0, lockstep: true}
   - name: angle_controller
     module: quad_control.angle_node
-    params: [control.yaml]
+    params: [control.yaml, integrity.yaml]
+  # hot standby of the angle layer: the same law on the same inputs, silent while the primary
+  # commands the motors, in command within 6 ms (sim) when it stops (docs/executive.md, Faults)
+  - name: angle_controller_standby
+    module: quad_control.angle_node
+    params: [control.yaml, integrity.yaml]
+    params_of: angle_controller
+    set: {role: standby}
   - name: height_controller
     module: quad_control.height_node
-    params: [control.yaml]
+    params: [control.yaml, integrity.yaml]
   - name: position_controller
     module: quad_control.position_node
-    params: [control.yaml]
+    params: [control.yaml, integrity.yaml]
   - name: navigation
     module: quad_navigation.navigation_node
     params: [navigation.yaml]

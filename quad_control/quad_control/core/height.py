@@ -120,6 +120,13 @@ class HeightAutomaton:
         self._last_ref: Optional[float] = None
         self._dwell_s = 0.0
 
+    def reset(self) -> None:
+        """Forget the integrator and the last reference: the next update starts as on a first
+        reference (CHANGE or SETTLE by the error), from the state it is in."""
+        self.integrator_v = 0.0
+        self._last_ref = None
+        self._dwell_s = 0.0
+
     @property
     def state_name(self) -> str:
         """State as the ``height/state`` topic string."""

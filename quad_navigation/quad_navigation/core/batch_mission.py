@@ -279,12 +279,14 @@ class MissionRunner:
         initial_mode: Mode.POSITION (the paper's airborne start, holding the initial pose) or
             Mode.LANDED (a take-off entry flies it up, as in the node graph).
         faults: (t_kill_s, node, t_restart_s or None): the node ('angle', 'height',
-            'position', 'navigation', 'looping') dies at t_kill_s -- its output freezes, as a
+            'position', 'navigation', 'looping', 'executive') dies at t_kill_s -- its output freezes, as a
             killed process's last message stays applied -- and, if given, is restarted (fresh
             state) at t_restart_s. The supervision (quad_navigation.core.supervision) detects the
             loss from the frozen stream exactly as the executive node does, and the executive
             applies the fault table; the restart is reported back as the node's lifecycle
-            reaching 'active' again.
+            reaching 'active' again. A dead executive ticks nothing (the layers keep their last
+            enables and references); restarted, it resumes from the vehicle's state
+            (ExecutiveController.resume).
         executive_rate_hz: the executive's tick rate (the node's 50 Hz).
         runner_kwargs: passed to BatchRunner.
     """
@@ -537,8 +539,25 @@ class MissionRunner:
                     h = r.height
                     r.height = type(h)(h.gains, h.characteristic, rate_hz=1.0 / h.dt_s,
                                        tilt_compensation=h.tilt_compensation)
+                if node == 'executive':          # a new process: it starts from the state
+                    self._restart_executive(t)
+                    continue
                 self.executive.node_back(Supervised(node), t)
                 self._apply_executive(t)
+
+    def _restart_executive(self, t: float) -> None:
+        """The executive node restarted: ExecutiveController.resume from the first state
+        sample (LANDED on the ground, else POSITION:HOLD where it is), the layers' latched
+        states as a new subscriber receives them, a fresh supervision."""
+        old = self.executive
+        self.executive = ExecutiveController.resume(old.cfg, self._sample(t), t)
+        for attr in ('nav_state', 'loop_state', 'plan_start', 'plan_end'):
+            setattr(self.executive, attr, getattr(old, attr))
+        self._sample(t)
+        self.fbw = self.executive.fbw
+        self.sequencer = self.executive.seq
+        self.monitor = StreamMonitor()
+        self._apply_executive(t)
 
     def _supervise(self, t: float) -> None:
         """The executive node's supervision, on the twin's streams (wall time = sim time)."""
@@ -564,9 +583,13 @@ class MissionRunner:
 
     # -------------------------------------------------------------- one navigation tick
     def _nav_tick(self, t: float) -> None:
-        r = self.runner
         if self.faults:
             self._faults(t)
+            if 'executive' in self.dead:
+                # no executive: the layers fly on their last enables and references, the
+                # operator's requests wait (the player's calls find no service)
+                self._nav_layer(t, self._sample(t))
+                return
             self._supervise(t)
         # 1. the operator: timetable entries due, the joystick
         while self._next_entry < len(self.timetable) and \
@@ -603,7 +626,11 @@ class MissionRunner:
                 self._thr = bool(fb.throttle_applied)
             self._apply_executive(t)
         self._ticks += 1
-        # 3. the navigation layer (100 Hz on the state, while enabled)
+        self._nav_layer(t, smp)
+
+    def _nav_layer(self, t: float, smp: VehicleSample) -> None:
+        """3. the navigation layer (100 Hz on the state, while enabled)."""
+        r = self.runner
         self._nav_u = (math.nan, math.nan)
         self._nav_sat = False
         self._nav_ref = (math.nan, math.nan)

@@ -16,7 +16,12 @@ calls on a fixed schedule and applies the same effects to the in-process closed 
   ``set_nav_state``, ``set_loop_state``, ``set_plan``: the layers' latched states;
 - ``request(event, t_s, **ctx)``: an operator request (take-off, land, flip, mission, mode
   changes, failsafe); ``goal(request, t_s)``: a position request; both answer (ok, message);
-- ``tick(t_s, sticks, yaw_stick, state_fresh)``: the 50 Hz step.
+- ``tick(t_s, sticks, yaw_stick, state_fresh)``: the 50 Hz step;
+- ``node_lost(node, t_s, why)`` / ``node_back(node, t_s)``: the supervision's findings, answered
+  by the fault table (:mod:`.supervision`).
+
+An executive that starts while the vehicle may already fly (a restarted process) begins with
+:meth:`ExecutiveController.resume`: LANDED on the ground, else POSITION holding where it is.
 
 After each call ``drain()`` returns the effects to carry out, in order: position references,
 velocity references, attitude/thrust of last resort, diagnostics and log lines.
@@ -167,6 +172,34 @@ class ExecutiveController:
         self.lost: Dict[Supervised, str] = {}   # lost node -> why (supervision)
         self.degraded_since: Optional[float] = None
         self._effects: List[Effect] = []
+
+    @classmethod
+    def resume(cls, config: ExecutiveConfig, sample: VehicleSample,
+               t_s: float) -> 'ExecutiveController':
+        """An executive (re)started with the vehicle in an unknown state: from its first state
+        sample, LANDED when it is on the ground (z below ``landed_height_m`` and |v| below
+        ``landed_speed_m_s``), else POSITION:HOLD at the current pose (the position reference
+        is emitted at once: the layers, which kept flying on their last inputs, get a hold
+        here instead of an old goal)."""
+        z = float(sample.position_m[2])
+        speed = float(np.linalg.norm(sample.velocity_m_s))
+        if z < config.landed_height_m and speed < config.landed_speed_m_s:
+            ctl = cls(config, Mode.LANDED)
+            ctl.set_state(sample)
+            ctl._diag('OK', 'start', f'started on the ground (z = {z:.2f} m): LANDED',
+                      z_m=z, speed_m_s=speed)
+            return ctl
+        pose = (float(sample.position_m[0]), float(sample.position_m[1]), z,
+                float(sample.yaw_rad))
+        ctl = cls(config, Mode.POSITION, initial_ref=pose)
+        ctl.set_state(sample)
+        ctl.t_mode_s = t_s
+        ctl.hold(*pose)
+        ctl._diag('WARN', 'start', f'started with the vehicle airborne (z = {z:.2f} m, '
+                  f'|v| = {speed:.2f} m/s): POSITION:HOLD at the current pose',
+                  z_m=z, speed_m_s=speed)
+        ctl._log('warning', f'started airborne at z = {z:.2f} m: holding the current pose')
+        return ctl
 
     # --- bookkeeping ---------------------------------------------------------------------------
     @property
@@ -435,6 +468,8 @@ class ExecutiveController:
             return 'HEIGHT_LOST'
         if mode in (Mode.POSITION, Mode.LANDING) and self.degraded():
             return 'DEGRADED'
+        if mode is Mode.POSITION and self.pos_hold and Supervised.NAVIGATION in self.lost:
+            return 'NAVIGATION_LOST'       # the hold of a lost navigation layer, named
         if mode is Mode.POSITION:
             return 'HOLD' if self.pos_hold else self.seq.substate.value
         if mode is Mode.FLY_BY_WIRE:

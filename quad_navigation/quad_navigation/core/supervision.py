@@ -4,11 +4,12 @@ Every flight node's output stream is watched while the node is expected to produ
 layer is enabled in the current mode): the plant's (or the estimator's) ``odom``, the angle
 layer's ``motor_cmd``, the height layer's ``thrust_cmd``, the position layer's and the
 navigation layer's ``attitude_cmd``, the looping node's ``motor_cmd`` during the open-loop part
-of a flip. A stream is *lost* when no sample came for ``timeout_sim_s`` of sim time, or for
+of a flip. A stream is *lost* when no sample came for ``timeout_sim_s`` of sim time *and* at
+least ``lag_wall_s`` of wall time (a node on a loaded machine answering a few frames late is
+not dead: at a real-time factor of 3, 80 ms of sim time are 27 ms of wall time), or for
 ``timeout_wall_s`` of wall time while sim time still advanced by at least ``min_sim_s`` (a dead
 angle layer slows a lockstepped plant, so sim time alone would take too long; a whole graph
 stalled by the machine's load advances neither clock, so it is not taken for a dead node).
-
 :data:`FAULT_TABLE` gives, for every supervised node and every mode, the response: declarative
 like the transition table and tested without DDS. :class:`StreamMonitor` tracks the streams.
 
@@ -92,20 +93,27 @@ class StreamLimits:
     """When a stream counts as lost (see the module docstring) [s]."""
 
     timeout_sim_s: float
+    lag_wall_s: float
     timeout_wall_s: float
     min_sim_s: float
 
 
-#: Per stream: 100 Hz streams lost after 60 ms of sim time (6 samples), or 150 ms of wall time
-#: with >= 15 ms of sim time; motor_cmd (500 Hz) after 20 ms of sim, or 100 ms wall with >= 6 ms
-#: of sim (the lockstepped plant waits 20 ms of wall time per 2 ms frame for a dead angle layer).
+#: Per stream. The 100 Hz streams (odom, thrust_cmd, attitude_cmd; QoS deadline 50 ms): lost
+#: after 80 ms of sim time (and 50 ms of wall time), or 150 ms of wall time with >= 20 ms of
+#: sim. motor_cmd (500 Hz: the angle layer, the looping node in a flip; deadline 10 ms): after
+#: 60 ms of sim (and 50 ms wall), or 150 ms of wall with >= 6 ms of sim (a dead angle layer
+#: slows the lockstepped plant to one 2 ms frame per 20 ms of wall time). Checked every 20 ms
+#: (the executive's tick, and a wall-clock timer), a loss is found within 100 ms of sim time
+#: and 170 ms of wall time at a real-time factor up to 1.6 (above, the 50 ms wall lag rules:
+#: 150 ms of sim at 3x). The hot-standby angle layer takes command after 30 ms of wall time
+#: (quad_control/angle_node.py), before the executive would call the angle layer lost.
 STREAM_LIMITS: Dict[Supervised, StreamLimits] = {
-    Supervised.PLANT: StreamLimits(0.06, 0.15, 0.015),
-    Supervised.ANGLE: StreamLimits(0.02, 0.10, 0.006),
-    Supervised.HEIGHT: StreamLimits(0.06, 0.15, 0.015),
-    Supervised.POSITION: StreamLimits(0.06, 0.15, 0.015),
-    Supervised.NAVIGATION: StreamLimits(0.06, 0.15, 0.015),
-    Supervised.LOOPING: StreamLimits(0.02, 0.10, 0.006),
+    Supervised.PLANT: StreamLimits(0.08, 0.05, 0.15, 0.02),
+    Supervised.ANGLE: StreamLimits(0.06, 0.05, 0.15, 0.006),
+    Supervised.HEIGHT: StreamLimits(0.08, 0.05, 0.15, 0.02),
+    Supervised.POSITION: StreamLimits(0.08, 0.05, 0.15, 0.02),
+    Supervised.NAVIGATION: StreamLimits(0.08, 0.05, 0.15, 0.02),
+    Supervised.LOOPING: StreamLimits(0.06, 0.05, 0.15, 0.006),
 }
 
 
@@ -190,8 +198,9 @@ class StreamMonitor:
             gap_sim = t_sim - ref_sim
             gap_wall = t_wall - ref_wall if not math.isnan(ref_wall) else 0.0
             why = ''
-            if gap_sim > lim.timeout_sim_s:
-                why = f'no sample for {gap_sim * 1e3:.0f} ms of sim time'
+            if gap_sim > lim.timeout_sim_s and gap_wall >= lim.lag_wall_s:
+                why = (f'no sample for {gap_sim * 1e3:.0f} ms of sim time '
+                       f'({gap_wall * 1e3:.0f} ms of wall time)')
             elif gap_wall > lim.timeout_wall_s and gap_sim >= lim.min_sim_s:
                 why = (f'no sample for {gap_wall * 1e3:.0f} ms of wall time '
                        f'({gap_sim * 1e3:.0f} ms of sim time)')

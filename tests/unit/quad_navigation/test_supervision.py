@@ -13,7 +13,8 @@ import pytest
 
 from quad_navigation.core.executive import Mode
 from quad_navigation.core.supervision import (expected_streams, FAULT_TABLE, fault_response,
-                                              Response, StreamMonitor, Supervised)
+                                              Response, STREAM_LIMITS, StreamMonitor,
+                                              Supervised)
 
 AIRBORNE = [m for m in Mode if m is not Mode.LANDED]
 
@@ -51,37 +52,49 @@ def test_expected_streams_follow_the_enables_and_the_mode():
 
 
 def test_monitor_sim_time_rule_and_return():
+    lim = STREAM_LIMITS[Supervised.HEIGHT]
     mon = StreamMonitor()
     mon.expect({Supervised.HEIGHT: True}, 0.0, 100.0)
     for k in range(10):
         mon.sample(Supervised.HEIGHT, 0.01 * k, 100.0 + 0.01 * k)
         assert mon.check(0.01 * k, 100.0 + 0.01 * k) == []
-    # the stream stops after t = 0.09: lost once 60 ms of sim time have passed
-    assert mon.check(0.14, 100.14) == []
-    lost = mon.check(0.16, 100.16)
+    # the stream stops after t = 0.09: lost once timeout_sim_s of sim time has passed (the wall
+    # clock runs with it, below its own limit)
+    t_lost = 0.09 + lim.timeout_sim_s
+    assert mon.check(t_lost - 0.005, 100.0 + 0.09 + 0.3 * lim.timeout_wall_s) == []
+    lost = mon.check(t_lost + 0.005, 100.0 + 0.09 + 0.4 * lim.timeout_wall_s)
     assert [n for n, _ in lost] == [Supervised.HEIGHT] and 'sim time' in lost[0][1]
-    assert mon.check(0.2, 100.2) == []                   # reported once
-    assert mon.sample(Supervised.HEIGHT, 0.3, 100.3) is True    # back
+    assert mon.check(t_lost + 0.1, 100.0 + 0.09 + 0.5 * lim.timeout_wall_s) == []   # once
+    assert mon.sample(Supervised.HEIGHT, t_lost + 0.2, 101.0) is True    # back
 
 
 def test_monitor_wall_rule_needs_sim_time_to_advance():
+    lim = STREAM_LIMITS[Supervised.ANGLE]
     mon = StreamMonitor()
     mon.expect({Supervised.ANGLE: True}, 1.0, 10.0)
     mon.sample(Supervised.ANGLE, 1.0, 10.0)
     # the whole graph stalls (no clock advance): never taken for a dead node
-    assert mon.check(1.0, 10.5) == []
-    # a lockstepped plant crawls 2 ms per 20 ms of wall time without its angle layer:
-    # 100 ms of wall time with 10 ms of sim time is a loss, well before 20 ms of sim
-    lost = mon.check(1.010, 10.11)
+    assert mon.check(1.0, 10.0 + 5 * lim.timeout_wall_s) == []
+    # a lockstepped plant crawls 2 ms per 20 ms of wall time without its angle layer: the wall
+    # limit with min_sim_s of sim time is a loss, well before timeout_sim_s of sim
+    assert mon.check(1.0 + lim.min_sim_s / 2, 10.0 + 1.5 * lim.timeout_wall_s) == []
+    sim = 1.0 + (lim.timeout_wall_s / 0.02) * 0.002          # what the crawl gives
+    assert sim - 1.0 < lim.timeout_sim_s
+    lost = mon.check(sim, 10.0 + lim.timeout_wall_s + 0.01)
     assert [n for n, _ in lost] == [Supervised.ANGLE] and 'wall time' in lost[0][1]
 
 
 def test_a_newly_expected_stream_gets_its_full_timeout():
+    lim = STREAM_LIMITS[Supervised.POSITION]
     mon = StreamMonitor()
     mon.expect({Supervised.POSITION: False}, 0.0, 0.0)
     mon.expect({Supervised.POSITION: True}, 5.0, 5.0)    # enabled now, no sample yet
-    assert mon.check(5.05, 5.05) == []
-    assert [n for n, _ in mon.check(5.07, 5.07)] == [Supervised.POSITION]
+    t = 5.0 + lim.timeout_sim_s
+    assert mon.check(t - 0.01, 5.0 + lim.lag_wall_s + 0.01) == []
+    # sim time alone is not enough: a node a few frames late on a loaded machine is not dead
+    assert mon.check(t + 0.01, 5.0 + lim.lag_wall_s - 0.01) == []
+    assert [n for n, _ in mon.check(t + 0.01, 5.0 + lim.lag_wall_s + 0.01)] == \
+        [Supervised.POSITION]
 
 
 # ---------------------------------------------------------------------- the twin
@@ -151,7 +164,7 @@ def test_navigation_lost_in_fly_by_wire_holds_the_position():
     m, b = _fly('navigation', joystick=lambda t: StickInput(x=0.5) if 2.0 <= t < 30 else None,
                 t_end=15.0)
     assert m.losses[0][1] == 'navigation'
-    assert _labels(m) == ['POSITION:HOLD', 'FLY_BY_WIRE:ACTIVE', 'POSITION:HOLD']
+    assert _labels(m) == ['POSITION:HOLD', 'FLY_BY_WIRE:ACTIVE', 'POSITION:NAVIGATION_LOST']
     p = b.position_m
     j = b.t_s >= 10.0
     assert np.max(np.linalg.norm(p[j] - p[-1], axis=1)) < 0.05      # stopped and held
@@ -165,3 +178,25 @@ def test_angle_lost_without_a_standby_is_a_named_failsafe():
     assert any('angle lost' in str(e[4]) or e[4] == 'angle' for e in m.events
                if e[1] == 'supervision')
     assert math.isfinite(b.position_m[-1, 2])
+
+
+def test_executive_restarted_mid_air_holds_where_the_vehicle_is():
+    """The executive dies in a goal and comes back 2 s later: the layers fly on (last enables,
+    last reference); the new executive starts in POSITION:HOLD at the current pose (never
+    LANDED, never a disable)."""
+    from quad_navigation.core import batch_mission as bm
+    from quad_navigation.core.batch_mission import TimetableEntry
+    from quad_navigation.core.executive import PositionRequest
+    from quad_plant.core.params import os4_params
+    m = bm.MissionRunner(os4_params(), [TimetableEntry(1.0, 'goal', {'request': PositionRequest(2.0, 0.0, 3.0, 0.0)})],
+                         initial_position_m=(0, 0, 3.0), faults=[(3.0, 'executive', 5.0)])
+    m.run_until(12.0)
+    b = m.runner.log()
+    labels = _labels(m)
+    assert 'LANDED' not in labels and labels[-1] == 'POSITION:HOLD'
+    k = int(np.searchsorted(b.t_s, 5.0))
+    p5 = b.position_m[k]
+    j = b.t_s >= 5.0
+    assert np.max(np.linalg.norm(b.position_m[j] - p5, axis=1)) < 0.3   # held where it was
+    assert np.max(np.abs(b.position_m[b.t_s >= 1.0, 2] - 3.0)) < 0.3
+    _safe(b, 1.0)

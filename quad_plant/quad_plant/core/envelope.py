@@ -1,0 +1,69 @@
+"""Physical plausibility bounds of a vehicle state, in one place.
+
+A state message outside these bounds is not a vehicle state (a corrupt or forged message, a
+diverged estimator): every node refuses it like a NaN, counts it and says why, and holds its
+last good input. The flight envelope (where a reference or a goal may lie) is a different,
+operator-facing limit (the nodes' ``envelope.*`` parameters).
+
+Pure Python; never imports ROS.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Optional, Sequence
+
+__all__ = ['StateBounds', 'STATE_BOUNDS', 'check_state']
+
+
+@dataclass(frozen=True)
+class StateBounds:
+    """Bounds no real state of this class of vehicle exceeds [PROP].
+
+    Attributes:
+        position_m: largest |x|, |y|, |z| [m] (1 km: far beyond any flight area).
+        speed_m_s: largest |v| [m/s] (a 0.5 kg quadrotor tops out near 20 m/s).
+        rate_rad_s: largest |omega| component [rad/s] (a flip peaks near 13 rad/s).
+        quaternion_norm_tol: largest | |q| - 1 | of an orientation (the publishers normalise).
+    """
+
+    position_m: float = 1000.0
+    speed_m_s: float = 50.0
+    rate_rad_s: float = 60.0
+    quaternion_norm_tol: float = 0.01
+
+
+STATE_BOUNDS = StateBounds()
+
+
+def check_state(position_m: Optional[Sequence[float]] = None,
+                velocity_m_s: Optional[Sequence[float]] = None,
+                rate_rad_s: Optional[Sequence[float]] = None,
+                bounds: StateBounds = STATE_BOUNDS) -> None:
+    """Refuse a state outside the plausibility bounds (or not finite).
+
+    Raises:
+        ValueError: naming what is out of bounds.
+    """
+    if position_m is not None:
+        p = [float(v) for v in position_m]
+        if not all(math.isfinite(v) for v in p):
+            raise ValueError('position is not finite')
+        if max(abs(v) for v in p) > bounds.position_m:
+            raise ValueError(f'position {p} beyond the {bounds.position_m:g} m plausibility '
+                             'bound')
+    if velocity_m_s is not None:
+        v = [float(x) for x in velocity_m_s]
+        if not all(math.isfinite(x) for x in v):
+            raise ValueError('velocity is not finite')
+        speed = math.sqrt(sum(x * x for x in v))
+        if speed > bounds.speed_m_s:
+            raise ValueError(f'speed {speed:.3g} m/s beyond the {bounds.speed_m_s:g} m/s '
+                             'plausibility bound')
+    if rate_rad_s is not None:
+        w = [float(x) for x in rate_rad_s]
+        if not all(math.isfinite(x) for x in w):
+            raise ValueError('angular velocity is not finite')
+        if max(abs(x) for x in w) > bounds.rate_rad_s:
+            raise ValueError(f'angular velocity {w} beyond the {bounds.rate_rad_s:g} rad/s '
+                             'plausibility bound')
