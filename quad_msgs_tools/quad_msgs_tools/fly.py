@@ -14,7 +14,7 @@ from pathlib import Path
 import subprocess
 import sys
 
-from quad_msgs_tools import graph
+from quad_msgs_tools import graph, paths
 
 DEFAULT_GRAPH = graph.WS / 'config' / 'graph.yaml'
 
@@ -34,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f'ERROR: {exc}', file=sys.stderr)
         return 2
     stamp = datetime.datetime.now().strftime('%Y%m%d_%H%M%S')
-    run_dir = Path(args.run_dir) if args.run_dir else graph.WS / 'bags' / f'{name}_{stamp}'
+    run_dir = Path(args.run_dir) if args.run_dir else paths.bags_dir() / f'{name}_{stamp}'
     gargs = ['--graph', args.graph, '--run-dir', str(run_dir), *rest]
     if args.scenario:
         gargs += ['--scenario', args.scenario]

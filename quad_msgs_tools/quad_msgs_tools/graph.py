@@ -47,10 +47,10 @@ import time
 
 import yaml
 
+from quad_msgs_tools import paths
 from quad_msgs_tools.testing import NodeProcess, node_argv
 
-REPO = Path(__file__).resolve().parents[2]
-WS = REPO / 'ros2_ws'
+WS = paths.workspace_dir()    # config/ and scenarios/: the source tree's ros2_ws or share/
 COMMON_PARAMS = ('use_sim_time',)
 DEFAULT_STARTUP_TIMEOUT_S = 300.0
 
@@ -540,7 +540,7 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
         return RunResult(2, str(exc))
     stamp = datetime.datetime.now().strftime('%Y%m%d_%H%M%S')
     run_dir = Path(args.run_dir) if args.run_dir else \
-        WS / 'bags' / f'{spec.get("name", Path(args.graph).stem)}_{stamp}'
+        paths.bags_dir() / f'{spec.get("name", Path(args.graph).stem)}_{stamp}'
     run_dir.mkdir(parents=True, exist_ok=True)
     startup = args.startup_timeout if args.startup_timeout is not None else \
         float(spec.get('startup_timeout_s', DEFAULT_STARTUP_TIMEOUT_S))

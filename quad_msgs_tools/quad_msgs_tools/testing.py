@@ -11,8 +11,9 @@ import sys
 import time
 from typing import Any, Callable, Sequence
 
-REPO = Path(__file__).resolve().parents[2]
-CONFIG_DIR = REPO / 'ros2_ws' / 'config'
+from quad_msgs_tools.paths import config_dir
+
+CONFIG_DIR = config_dir()
 
 
 def node_argv(module: str, *, params_files: Sequence[Path | str] = (),

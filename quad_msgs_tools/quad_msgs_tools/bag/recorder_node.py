@@ -43,7 +43,6 @@ A SIGKILL leaves a bag that ``quad-bag recover <bag>`` turns into a valid bag.
 from __future__ import annotations
 
 import datetime
-import os
 from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
@@ -52,7 +51,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                 QosTime)
 
-from quad_msgs_tools import topics as T
+from quad_msgs_tools import paths, topics as T
 from quad_msgs_tools.bag.common import BagError
 from quad_msgs_tools.bag.record import BagWriter
 from quad_msgs_tools.diagnostics import DiagnosticsReporter, OK, WARN
@@ -81,14 +80,8 @@ PARAMS = (
 
 
 def default_bags_dir() -> Path:
-    """$QUAD_BAG_DIR, else the repository's ros2_ws/bags (when it exists), else ./bags."""
-    env = os.environ.get('QUAD_BAG_DIR')
-    if env:
-        return Path(env)
-    repo_bags = Path(__file__).resolve().parents[3] / 'ros2_ws' / 'bags'
-    if repo_bags.parent.is_dir():
-        return repo_bags
-    return Path('bags')
+    """$QUAD_BAG_DIR, else the source tree's ros2_ws/bags, else ./bags (quad_msgs_tools.paths)."""
+    return paths.bags_dir()
 
 
 def _qos_time(d) -> QosTime:

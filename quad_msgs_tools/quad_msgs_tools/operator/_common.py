@@ -12,6 +12,7 @@ from rclpy.utilities import remove_ros_args
 
 from quad_msgs_tools.node_utils import ConfigError, Param
 from quad_msgs_tools.operator.mission_io import Envelope, Limits
+from quad_msgs_tools.paths import scenarios_dir
 
 # Exit codes of the operator tools.
 EXIT_OK = 0
@@ -19,7 +20,7 @@ EXIT_INPUT = 1        # a refused file/argument (message names the bad entry) or
 EXIT_CONFIG = 2       # a refused parameter (as node_utils.run_node)
 EXIT_NO_PEER = 3      # nobody subscribed / no service within the bounded wait
 
-SCENARIOS_DIR = Path(__file__).resolve().parents[3] / 'ros2_ws' / 'scenarios'
+SCENARIOS_DIR = scenarios_dir()
 
 
 def resolve_operator_file(name: str) -> str:
