@@ -1,7 +1,31 @@
 """Operator interface, message conversions, bag record/replay/analysis (quad-bag) for the quadrotor graph."""
+import os
+
 from setuptools import find_packages, setup
 
 package_name = 'quad_msgs_tools'
+# The workspace files live next to the packages, in <repo>/ros2_ws (realpath: the package folder
+# may be a symlink in a colcon workspace's src/; a copied folder has no ros2_ws next to it).
+WS = os.path.join(os.path.dirname(os.path.dirname(os.path.realpath(__file__))), 'ros2_ws')
+
+
+def ws_tree(folder):
+    """data_files entries installing every file under ros2_ws/<folder> (sub-folders kept) to
+    share/quad_msgs_tools/<folder>; source paths relative to the working directory."""
+    top = os.path.join(WS, folder)
+    if not os.path.isdir(top):
+        raise SystemExit(f'{package_name}: {top} is missing; link the package folder into the '
+                         'workspace (ln -s), do not copy it (see docs/install.md)')
+    out = []
+    for root, dirs, files in os.walk(top):
+        dirs.sort()
+        files = sorted(f for f in files if not f.startswith('.'))
+        if files:
+            dest = os.path.normpath(os.path.join('share', package_name, folder,
+                                                 os.path.relpath(root, top)))
+            out.append((dest, [os.path.relpath(os.path.join(root, f)) for f in files]))
+    return out
+
 
 setup(
     name=package_name,
@@ -10,6 +34,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        *ws_tree('config'),          # parameter files, graph files, vehicles/
+        *ws_tree('scenarios'),       # timetables, missions/, profiles/
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -27,6 +53,8 @@ setup(
             'waypoints=quad_msgs_tools.operator.waypoints_node:main',
             'goal=quad_msgs_tools.operator.goal_node:main',
             'scenario=quad_msgs_tools.operator.scenario_node:main',
+            'run_graph=quad_msgs_tools.graph:main',
+            'fly=quad_msgs_tools.fly:main',
         ],
     },
 )
