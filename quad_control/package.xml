@@ -14,9 +14,12 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <!-- python-control (import control): rosdep has no python3-control; its pip key is -->
+  <exec_depend>python-control-pip</exec_depend>
   <exec_depend>quad_plant</exec_depend>
   <exec_depend>quad_msgs_tools</exec_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>domain_coordinator</test_depend>
   <export>
     <build_type>ament_python</build_type>
   </export>
