@@ -52,6 +52,7 @@ from quad_msgs_tools.testing import NodeProcess, node_argv
 
 WS = paths.workspace_dir()    # config/ and scenarios/: the source tree's ros2_ws or share/
 COMMON_PARAMS = ('use_sim_time',)
+VEHICLE_KEY = 'vehicle'    # --set vehicle.FIELD=VALUE overrides a field of the run's vehicle
 DEFAULT_STARTUP_TIMEOUT_S = 300.0
 
 
@@ -152,6 +153,8 @@ def check_overrides(spec: dict, overrides: dict[str, dict]) -> None:
     """Every ``--set NODE.PARAM`` names a node of the graph and a parameter it declares."""
     by_name = {n['name']: n for n in spec['nodes']}
     for node, params in overrides.items():
+        if node == VEHICLE_KEY:
+            continue                  # vehicle.FIELD: checked with the vehicle file
         if node not in by_name:
             raise GraphError(f'--set {node}.{next(iter(params))}: no node {node!r} in the graph '
                              f'(nodes: {", ".join(by_name)})')
@@ -183,6 +186,35 @@ def resolve_scenario(path_str: str) -> Path:
     return p.resolve()
 
 
+def resolve_vehicle(spec: dict, overrides: dict[str, dict], vehicle: str | None):
+    """The run's one vehicle: ``--vehicle`` or the graph file's ``vehicle`` (default os4), with
+    the graph file's ``vehicle_overrides`` and ``--set vehicle.FIELD=VALUE`` on top.
+
+    Raises:
+        GraphError: the file is missing or invalid, or an override is refused (named).
+    """
+    from quad_plant.core.vehicle_file import load_vehicle, VehicleFileError
+    name = vehicle or spec.get('vehicle') or ''
+    over = dict(spec.get('vehicle_overrides') or {})
+    over.update(overrides.get(VEHICLE_KEY, {}))
+    try:
+        return load_vehicle(name or None, over)
+    except VehicleFileError as exc:
+        raise GraphError(str(exc)) from None
+
+
+#: the node a graph file's ``live_view: true`` (or --live-view) adds: the Foxglove view, optional
+#: (its end never ends a flight), standalone (never in the flight process)
+LIVE_VIEW_NODE = {'name': 'live_view', 'module': 'quad_msgs_tools.live_view_node',
+                  'standalone': True, 'optional': True, 'params': ['live_view.yaml']}
+
+
+def add_live_view(spec: dict) -> None:
+    """Add the live view node when the graph file (or the command line) asks for it."""
+    if spec.get('live_view') and not any(n['name'] == 'live_view' for n in spec['nodes']):
+        spec['nodes'].append(dict(LIVE_VIEW_NODE))
+
+
 def prepare(spec: dict, overrides: dict[str, dict]) -> tuple[list[str], list[str]]:
     """Mark managed nodes (autostart false, hold_sim_time, wait_for_nodes); return the managed
     names in activation order and the standalone nodes the run waits to be ready."""
@@ -197,6 +229,8 @@ def prepare(spec: dict, overrides: dict[str, dict]) -> tuple[list[str], list[str
             extra['hold_sim_time'] = True
         if 'wait_for_nodes' in names and managed:
             extra['wait_for_nodes'] = list(managed)
+        if 'vehicle_file' in names and spec.get('_vehicle_file'):
+            extra['vehicle_file'] = spec['_vehicle_file']
         n['_managed_set'] = extra
     return managed, waits
 
@@ -304,6 +338,7 @@ class GraphRun:
         self.progress = Progress()
         self.stop_sig: int | None = None
         self.died: list[str] = []
+        self.optional_lost: list[str] = []
         self.mgr = None
         self.context = None
         self.t0 = time.monotonic()
@@ -316,6 +351,12 @@ class GraphRun:
     def _dead_process(self) -> tuple[str, NodeProcess] | None:
         for n, p in self.procs:
             if not p.alive() and p is not self.driver:
+                if n.get('optional'):
+                    if n['name'] not in self.optional_lost:
+                        self.optional_lost.append(n['name'])
+                        self.say(f'note: {n["name"]} (optional) ended with '
+                                 f'{p.proc.returncode}; the flight goes on ({_log_tail(p)})')
+                    continue
                 return n['name'], p
         return None
 
@@ -515,6 +556,12 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
     ap = argparse.ArgumentParser(prog='run_graph', description=__doc__.splitlines()[0])
     ap.add_argument('--graph', default=str(WS / 'config' / 'graph.yaml'))
     ap.add_argument('--scenario', help='fly this scenario file (replaces the graph\'s)')
+    ap.add_argument('--live-view', action='store_true',
+                    help='serve the flight live to Foxglove (ws://127.0.0.1:8765; the graph '
+                         'file\'s live_view: true does the same)')
+    ap.add_argument('--vehicle', help='the vehicle file (a name such as os4 or a path; '
+                    'replaces the graph file\'s "vehicle"); --set vehicle.FIELD=VALUE '
+                    'overrides one of its fields')
     ap.add_argument('--run-dir', help='output folder (default ros2_ws/bags/<name>_<time>)')
     ap.add_argument('--composed', action='store_true',
                     help='flight nodes in one process with one executor')
@@ -529,12 +576,16 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
     args = ap.parse_args(argv)
     try:
         spec = load_graph(Path(args.graph))
+        if args.live_view:
+            spec['live_view'] = True
+        add_live_view(spec)
         overrides = _parse_overrides(args.set)
         if args.scenario:
             path = resolve_scenario(args.scenario)
             overrides.setdefault(spec['driver'], {})['scenario_file'] = str(path)
             spec['name'] = path.stem
         check_overrides(spec, overrides)
+        vehicle = resolve_vehicle(spec, overrides, args.vehicle)
     except GraphError as exc:
         print(f'ERROR: {exc}', file=sys.stderr)
         return RunResult(2, str(exc))
@@ -542,6 +593,10 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
     run_dir = Path(args.run_dir) if args.run_dir else \
         paths.bags_dir() / f'{spec.get("name", Path(args.graph).stem)}_{stamp}'
     run_dir.mkdir(parents=True, exist_ok=True)
+    from quad_plant.core.vehicle_file import dump_vehicle
+    vfile = run_dir / 'vehicle.yaml'        # the exact vehicle flown, next to the bag
+    vfile.write_text(dump_vehicle(vehicle))
+    spec['_vehicle_file'] = str(vfile)
     startup = args.startup_timeout if args.startup_timeout is not None else \
         float(spec.get('startup_timeout_s', DEFAULT_STARTUP_TIMEOUT_S))
     gr = GraphRun(spec, run_dir, overrides, args.composed, startup, args.timeout)
@@ -550,12 +605,18 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
         gr.stop_sig = signum
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     gr.say(f'run folder {run_dir}')
+    gr.say(f'vehicle {vehicle.name} ({vehicle.path}, hash {vehicle.hash}) -> {vfile}')
     cause = ''
     try:
         for n, p in gr.procs:
             p.start()
             gr.say(f'started {n["name"]} (pid {p.pid})')
         cause = gr.bring_up()
+        if any(n['name'] == 'live_view' for n in spec['nodes']):
+            lv = overrides.get('live_view', {})
+            gr.say(f'live view: ws://{lv.get("host", "127.0.0.1")}:{lv.get("port", 8765)} -- '
+                   'open it in Foxglove (Open connection -> Foxglove WebSocket), layout '
+                   f'{WS / "config" / "foxglove_layout.json"}')
         if not cause and gr.stop_sig is None:
             cause = gr.monitor()
     finally:
