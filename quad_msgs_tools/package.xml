@@ -21,6 +21,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-websockets</exec_depend>
+  <exec_depend>python3-protobuf</exec_depend>
+  <!-- foxglove-sdk (import foxglove; live_view only) has no rosdep key: pip install foxglove-sdk -->
   <!-- rosbags (PyPI; it brings lz4 and backports.zstd): rosdep installs it with pip -->
   <exec_depend>python3-rosbags-pip</exec_depend>
   <test_depend>python3-pytest</test_depend>

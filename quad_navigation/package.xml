@@ -16,6 +16,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>quad_plant</exec_depend>
   <exec_depend>quad_control</exec_depend>
   <exec_depend>quad_msgs_tools</exec_depend>

@@ -11,9 +11,11 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>quad_msgs_tools</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>domain_coordinator</test_depend>

@@ -30,6 +30,12 @@ MODULE_KEYS = {
     'lz4': 'python3-rosbags-pip',         # bag/recover.py, lazily: a dependency of rosbags
     'backports': 'python3-rosbags-pip',   # backports.zstd, idem
     'compression': None,                  # compression.zstd: standard library from Python 3.14
+    'websockets': 'python3-websockets',   # live/client.py
+    'google': 'python3-protobuf',         # google.protobuf, live/client.py
+}
+# Modules without any rosdep key: package.xml names their pip package in a comment instead.
+PIP_ONLY = {
+    'foxglove': 'foxglove-sdk',           # live_view (optional node)
 }
 ROS_MODULES = ('rclpy', 'ament_index_python')
 ROS_SUFFIXES = ('_msgs', '_srvs', '_interfaces')
@@ -37,9 +43,18 @@ ROS_SUFFIXES = ('_msgs', '_srvs', '_interfaces')
 RUNTIME_ONLY = {
     'quad_control': {'rclpy'},   # its nodes are rclpy nodes, built through quad_msgs_tools
 }
+# Imports package.xml cannot declare: quad_plant depends on quad_msgs_tools, and declaring the
+# reverse too is a cycle that stops colcon ("Unable to order packages topologically").
+# quad_msgs_tools imports quad_plant's vehicle file, layout and params (graph runner, lifecycle,
+# live view): a break of the layering, listed here so that it stays visible until it is gone.
+UNDECLARABLE = {
+    'quad_msgs_tools': {'quad_plant'},
+}
 # modules with a main() that are deliberately no console script
 NOT_ENTRY_POINTS = {
-    'quad_msgs_tools.compose',   # the graph runner's --composed process (python -m), not a tool
+    'quad_msgs_tools.compose',       # the graph runner's --composed process (python -m)
+    'quad_msgs_tools.live.layout',   # regenerates ros2_ws/config/foxglove_layout.json (source)
+    'quad_msgs_tools.live.client',   # a protocol check for tests and terminals (python -m)
 }
 
 
@@ -65,6 +80,8 @@ def _rosdep_key(module: str) -> str | None:
         return None
     if module.startswith('quad_') or module in ROS_MODULES or module.endswith(ROS_SUFFIXES):
         return module
+    if module in PIP_ONLY:
+        return None
     if module not in MODULE_KEYS:
         raise KeyError(module)
     return MODULE_KEYS[module]
@@ -78,6 +95,7 @@ def _run_depends(pkg: str) -> set[str]:
 @pytest.mark.parametrize('pkg', PACKAGES)
 def test_package_xml_has_a_key_for_every_import(pkg):
     depends = _run_depends(pkg)
+    undeclarable = UNDECLARABLE.get(pkg, set())
     missing = {}
     for module, files in _modules_imported(pkg).items():
         try:
@@ -85,9 +103,15 @@ def test_package_xml_has_a_key_for_every_import(pkg):
         except KeyError:
             pytest.fail(f'{pkg} imports {module!r} ({", ".join(sorted(files))}): add its rosdep '
                         'key to MODULE_KEYS and to package.xml')
-        if key is not None and key != pkg and key not in depends:
+        if key is not None and key != pkg and key not in depends | undeclarable:
             missing[key] = sorted(files)
+    assert undeclarable <= set(_modules_imported(pkg)), 'UNDECLARABLE is stale: remove it'
+    assert not undeclarable & depends, f'{pkg}: {undeclarable & depends} is a cycle for colcon'
     assert not missing, f'{pkg}/package.xml lacks <exec_depend> for {missing}'
+    text = (REPO / pkg / 'package.xml').read_text()
+    for module, pip_name in PIP_ONLY.items():
+        if module in _modules_imported(pkg):
+            assert f'pip install {pip_name}' in text, f'{pkg}/package.xml: say how to get {module}'
 
 
 @pytest.mark.parametrize('pkg', PACKAGES)

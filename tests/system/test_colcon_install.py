@@ -48,6 +48,7 @@ import quad_plant.plant_node, quad_control.angle_node, quad_navigation.executive
 import quad_msgs_tools.bag.recorder_node
 from quad_msgs_tools import graph, paths
 from quad_msgs_tools.operator._common import resolve_operator_file
+from quad_plant.core.vehicle_file import find_vehicle
 mods = ('quad_plant.plant_node', 'quad_control.angle_node', 'quad_navigation.executive_node',
         'quad_msgs_tools.paths')
 print(json.dumps({
@@ -60,6 +61,7 @@ print(json.dumps({
     'bags_dir': str(quad_msgs_tools.bag.recorder_node.default_bags_dir()),
     'graph_params': [str(f) for f in graph._params_files({'params': ['plant.yaml']})],
     'scenario': resolve_operator_file('table1_timetable.yaml'),
+    'vehicle': str(find_vehicle('os4')),
 }))
 '''
 
@@ -178,6 +180,8 @@ def test_plain_colcon_build_runs_plant_sim_from_the_install_space(workspace, tmp
     assert found['graph_params'] == [str(share / 'config' / 'plant.yaml')]
     assert found['scenario'] == str(share / 'scenarios' / 'table1_timetable.yaml')
     assert found['bags_dir'] == 'bags'          # ./bags: an install space is no place for data
+    assert found['vehicle'] == str(install / 'quad_plant' / 'share' / 'quad_plant' / 'vehicles'
+                                   / 'os4.yaml')
     for folder in ('config', 'scenarios'):
         for src in (REPO / 'ros2_ws' / folder).rglob('*'):
             if src.is_file() and not src.name.startswith('.'):
