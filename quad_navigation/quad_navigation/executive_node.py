@@ -173,6 +173,8 @@ _PARAMS = [
           max=60.0),
 ]
 
+#: a lifecycle get_state left unanswered this long (wall) makes the node unresponsive [s]
+UNRESPONSIVE_S = 2.0
 #: every enable is published again this often (sim) [s]: a layer that missed one, or was told
 #: otherwise by a stray publisher, gets the executive's word again (issue 10)
 ENABLE_REASSERT_S = 0.2
@@ -254,7 +256,7 @@ class ExecutiveNode(ManagedNode):
         self.supervised = {k: v for k, v in self.supervised.items() if v}
         watched = list(dict.fromkeys(list(c['takeoff_nodes']) + list(self.supervised.values())))
         self.node_states: dict[str, str] = {n: 'unknown' for n in watched}
-        self._state_pending: set[str] = set()
+        self._state_pending: dict[str, float] = {}   # node -> wall time of the open request
         self._state_clients = {n: self.client(GetState, f'{n}/get_state') for n in watched}
         for n in watched:
             self.sub(TransitionEvent, f'{n}/transition_event',
@@ -383,22 +385,42 @@ class ExecutiveNode(ManagedNode):
                 self._node_back(sup, f'{node} is active again (lifecycle)')
 
     def _poll_node_states(self) -> None:
-        """Ask every watched node for its lifecycle state (answers update node_states)."""
+        """Ask every watched node for its lifecycle state (answers update node_states). A
+        node that leaves a request unanswered for ``UNRESPONSIVE_S`` (dead, frozen) is
+        unresponsive: a supervised node whose stream is not in use now (the stream monitor
+        decides for the others) is then lost for the fault table (a report, in most modes)."""
+        now = time.monotonic()
         for n, cli in self._state_clients.items():
+            if n in self._state_pending:
+                if now - self._state_pending[n] > UNRESPONSIVE_S and \
+                        self.node_states.get(n) != 'unresponsive':
+                    self._unresponsive(n, now - self._state_pending[n])
+                continue
             if not cli.service_is_ready():
                 self.node_states[n] = 'unknown'
                 continue
-            if n in self._state_pending:
-                continue
-            asked = time.monotonic()
             fut = cli.call_async(GetState.Request())
-            self._state_pending.add(n)
+            self._state_pending[n] = now
 
-            def done(f, n=n, asked=asked):
-                self._state_pending.discard(n)
+            def done(f, n=n, asked=now):
+                self._state_pending.pop(n, None)
                 if f.exception() is None and f.result() is not None:
                     self._on_node_state(n, f.result().current_state.label, asked)
             fut.add_done_callback(done)
+
+    def _unresponsive(self, node: str, waited_s: float) -> None:
+        self.node_states[node] = 'unresponsive'
+        why = f'{node} has not answered get_state for {waited_s:.1f} s (dead or frozen)'
+        self.diag.report(DiagnosticStatus.ERROR, why, name='supervision', node=node)
+        self.get_logger().error(why)
+        if not self.started:
+            return
+        for sup, name in self.supervised.items():
+            if name == node and sup is not Supervised.PLANT and \
+                    not self.monitor.streams[sup].expected and sup not in self.ctl.lost:
+                self.lost_wall[sup] = time.monotonic()
+                self.ctl.node_lost(sup, self.now_s(), why)
+                self._apply_outputs()
 
     # --- supervision (quad_navigation.core.supervision) ------------------------------------
     def _configure_supervision(self) -> None:
