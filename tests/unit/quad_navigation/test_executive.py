@@ -11,9 +11,84 @@ from quad_navigation.core.executive import (
 #: A context in which every guard passes.
 OK_CTX = dict(state_fresh=True, hovering=True, plan_ready=True, altitude_m=5.0,
               safe_altitude_m=3.0)
-VALID = {(row.source, row.event) for row in TRANSITIONS}
+
+M, E = Mode, Event
+#: The automaton of MODEL_SPEC 6.8-6.9 and docs/executive.md ("Operator inputs", "Failsafe"),
+#: written out here independently of the table under test: (mode, event) -> target mode.
+#: Every pair not listed must be refused with the mode kept.
+SPEC_AUTOMATON = {
+    (M.LANDED, E.TAKEOFF): M.TAKE_OFF,
+    (M.TAKE_OFF, E.TAKEOFF_DONE): M.POSITION,
+    (M.TAKE_OFF, E.LAND): M.LANDING,
+    (M.POSITION, E.GOAL): M.POSITION,
+    (M.POSITION, E.JOY_ACTIVE): M.FLY_BY_WIRE,
+    (M.POSITION, E.SET_FLY_BY_WIRE): M.FLY_BY_WIRE,
+    (M.POSITION, E.SET_POSITION): M.POSITION,
+    (M.POSITION, E.MISSION_EXECUTE): M.TRAJECTORY,
+    (M.POSITION, E.FLIP): M.LOOPING,
+    (M.POSITION, E.LAND): M.LANDING,
+    (M.FLY_BY_WIRE, E.GOAL): M.POSITION,
+    (M.FLY_BY_WIRE, E.JOY_ACTIVE): M.FLY_BY_WIRE,
+    (M.FLY_BY_WIRE, E.SET_POSITION): M.POSITION,
+    (M.FLY_BY_WIRE, E.LAND): M.LANDING,
+    (M.TRAJECTORY, E.GOAL): M.POSITION,             # a goal cancels the mission
+    (M.TRAJECTORY, E.JOY_ACTIVE): M.FLY_BY_WIRE,    # pilot override
+    (M.TRAJECTORY, E.SET_FLY_BY_WIRE): M.FLY_BY_WIRE,
+    (M.TRAJECTORY, E.SET_POSITION): M.POSITION,
+    (M.TRAJECTORY, E.MISSION_DONE): M.POSITION,
+    (M.TRAJECTORY, E.LAND): M.LANDING,
+    (M.LOOPING, E.LOOP_DONE): M.POSITION,
+    (M.LOOPING, E.LOOP_ABORTED): M.POSITION,
+    (M.LANDING, E.LANDED): M.LANDED,
+    (M.FAILSAFE, E.LANDED): M.LANDED,
+    # FAILSAFE from every mode; stale state in every mode but LANDED
+    **{(m, E.FAILSAFE): M.FAILSAFE for m in Mode},
+    **{(m, E.STALE_STATE): M.FAILSAFE for m in Mode if m is not M.LANDED},
+}
+#: The guarded rows (spec: take-off needs a fresh state; a mission needs a plan and a hover; a
+#: flip needs a hover at the safe altitude). Every other allowed pair is never refused.
+SPEC_GUARDED = {(M.LANDED, E.TAKEOFF), (M.POSITION, E.MISSION_EXECUTE), (M.POSITION, E.FLIP)}
+VALID = set(SPEC_AUTOMATON)
 INVALID = sorted(set(itertools.product(Mode, Event)) - VALID,
                  key=lambda me: (me[0].value, me[1].value))
+
+
+def automaton_of(table):
+    """(source, event) -> target of a transition table (the table's own view)."""
+    return {(row.source, row.event): row.target for row in table}
+
+
+def test_table_is_the_spec_automaton():
+    got = automaton_of(TRANSITIONS)
+    extra = {k: v for k, v in got.items() if k not in SPEC_AUTOMATON}
+    missing = {k: v for k, v in SPEC_AUTOMATON.items() if k not in got}
+    wrong = {k: (got[k], v) for k, v in SPEC_AUTOMATON.items() if k in got and got[k] is not v}
+    assert not extra and not missing and not wrong, (extra, missing, wrong)
+    assert len(TRANSITIONS) == len(SPEC_AUTOMATON)      # no duplicate rows either
+
+
+@pytest.mark.parametrize('key', sorted(SPEC_AUTOMATON, key=lambda me: (me[0].value, me[1].value)),
+                         ids=lambda me: f'{me[0].value}-{me[1].value}')
+def test_guarded_rows_are_the_spec_ones(key):
+    # with no context at all, a guarded row refuses (it needs its context) and an unguarded one
+    # passes; with OK_CTX every allowed pair is accepted and lands on the spec's target
+    mode, event = key
+    bare = Executive(initial_mode=mode).process(event)
+    assert bare.accepted is (key not in SPEC_GUARDED), (key, bare.reason)
+    ok = Executive(initial_mode=mode).process(event, **OK_CTX)
+    assert ok.accepted and ok.target is SPEC_AUTOMATON[key], ok
+
+
+def test_an_extra_unguarded_row_is_caught():
+    # the fault this file once let through: an unguarded TRAJECTORY + FLIP -> LOOPING row
+    from quad_navigation.core.executive import Transition
+    bad = TRANSITIONS + (Transition('flip_from_mission', Mode.TRAJECTORY, Event.FLIP,
+                                    lambda ctx: (True, ''), Mode.LOOPING, 'start_flip'),)
+    assert automaton_of(bad) != SPEC_AUTOMATON
+    assert (Mode.TRAJECTORY, Event.FLIP) in INVALID
+    # and the invalid-pair check below would refuse it on that table
+    res = Executive(initial_mode=Mode.TRAJECTORY, transitions=bad).process(Event.FLIP, **OK_CTX)
+    assert res.accepted      # i.e. test_invalid_pair_refused_and_mode_kept fails on `bad`
 
 
 def test_nominal_walk_through_every_mode():
@@ -67,7 +142,7 @@ def test_invalid_pair_refused_and_mode_kept(mode, event):
 
 def test_cross_product_is_covered():
     assert len(INVALID) + len(VALID) == len(Mode) * len(Event)
-    assert len(INVALID) > 50            # the table is sparse; most requests are invalid
+    assert len(VALID) == 39 and len(INVALID) == 81
 
 
 @pytest.mark.parametrize('mode,event,ctx,needle', [
