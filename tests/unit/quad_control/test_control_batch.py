@@ -56,40 +56,57 @@ def test_nonlinear_yaw_step(request, which):
     assert os_pct <= 5.0
 
 
-def test_u6_hover_drift(os4, os4_design):
-    r = BatchRunner(os4, design=os4_design)
-    r.run(60.0)
-    log = r.log()
-    drift = np.linalg.norm(log.position_m - [0.0, 0.0, 1.0], axis=1)
-    assert drift.max() < 0.05
-    assert r.height.state is HeightState.HOVER
-
-
-def test_u6_hover_drift_after_a_perturbation(os4, os4_design):
-    # harder variant: start tilted (3 deg roll, -2 deg pitch), yawed 10 deg off, moving 0.2 m/s;
-    # after the transient the hover must not drift
-    r = BatchRunner(os4, design=os4_design)
+def _perturbed(params, design, controllers_on: bool) -> BatchRunner:
+    """U6 from a perturbed start: tilted (3 deg roll, -2 deg pitch), yawed 10 deg off, moving
+    0.2 m/s; with the controllers off the motors sit at u_H (the same 60 s, the same start)."""
+    from quad_plant.core.trim import hover_trim
+    r = BatchRunner(params, design=design)
     r.state = r.plant.initial_state(position_m=(0.0, 0.0, 1.0), yaw_rad=10 * DEG,
                                     roll_rad=3 * DEG, pitch_rad=-2 * DEG,
                                     velocity_m_s=(0.2, 0.0, 0.0), rotors_at_hover=True)
     r.set_position_ref(0.0, 0.0, 1.0, 0.0)
+    if not controllers_on:
+        r.set_motor_override([hover_trim(params).voltage_v] * 4)
     r.run(60.0)
+    return r
+
+
+def _u6_drift_m(r: BatchRunner) -> float:
+    """The U6 figure: the largest drift over the last 40 s of a 60 s hover (after the
+    transient), and the distance of the end point from the hover point, whichever is larger."""
     log = r.log()
-    late = log.t_s >= 20.0
-    p = log.position_m[late]
-    assert np.linalg.norm(p - p[0], axis=1).max() < 0.05
-    assert np.linalg.norm(p[-1] - [0.0, 0.0, 1.0]) < 0.05
-    assert abs(log.euler_rad[-1, 2]) < 0.5 * DEG
+    p = log.position_m[log.t_s >= 20.0]
+    return max(float(np.linalg.norm(p - p[0], axis=1).max()),
+               float(np.linalg.norm(p[-1] - [0.0, 0.0, 1.0])))
 
 
-def test_u7_saturated_5m_step(os4, os4_design):
-    r = BatchRunner(os4, design=os4_design)
+@pytest.mark.parametrize('which', ['os4', 'hummingbird'])
+def test_u6_hover_drift_after_a_perturbation(request, which):
+    params = request.getfixturevalue(which)
+    r = _perturbed(params, request.getfixturevalue(f'{which}_design'), controllers_on=True)
+    assert _u6_drift_m(r) < 0.05
+    assert abs(r.log().euler_rad[-1, 2]) < 0.5 * DEG
+    assert r.height.state is HeightState.HOVER
+
+
+def test_u6_fails_with_the_controllers_off(os4, os4_design):
+    # the control run: the same start at u_H with no controller must fail the U6 criterion by
+    # far (otherwise the test above could not fail)
+    r = _perturbed(os4, os4_design, controllers_on=False)
+    print(f'U6 control run (controllers off): drift {_u6_drift_m(r):.1f} m')
+    assert _u6_drift_m(r) > 1.0, _u6_drift_m(r)
+
+
+@pytest.mark.parametrize('which', ['os4', 'hummingbird'])
+def test_u7_saturated_5m_step(request, which):
+    params = request.getfixturevalue(which)
+    r = BatchRunner(params, design=request.getfixturevalue(f'{which}_design'))
     r.set_position_ref(5.0, 0.0, 1.0, 0.0)
     r.run(20.0)
     log = r.log()
     x = log.position_m[:, 0]
     os_pct = (x.max() - 5.0) / 5.0 * 100.0
-    assert 5.0 <= os_pct <= 20.0
+    assert 5.0 <= os_pct <= 20.0, os_pct
     assert np.abs(log.velocity_m_s[:, 0]).max() <= 3.0
     assert np.abs(log.attitude_ref_rad[:, 1]).max() <= 8.0 * DEG + 1e-12  # the clamp held
     assert np.isclose(np.abs(log.attitude_ref_rad[:, 1]).max(), 8.0 * DEG)  # and was reached

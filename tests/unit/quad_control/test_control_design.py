@@ -111,9 +111,11 @@ def test_position_loop_overshoot(request, which):
     assert pp.saturated_peak_speed_m_s <= 3.0
 
 
-def test_position_d_on_error_would_overshoot_more(os4_design):
-    # MODEL_SPEC 6.6: with D on the error the PD zero gives >= 27 % for these gains
-    d = os4_design
+@pytest.mark.parametrize('which', ['os4_design', 'hummingbird_design'])
+def test_position_d_on_error_would_overshoot_more(request, which):
+    # MODEL_SPEC 6.6: with D on the error the PD zero gives >= 27 % for these gains (measured:
+    # 40.4 % OS4, 35.5 % Hummingbird), against 10 % with D on the measurement
+    d = request.getfixturevalue(which)
     p = d.position
     pm = d.models.pitch
     num_a, den_a = D.angle_closed_loop_tf(pm.gain_rad_s2_per_v, pm.time_constant_s,
@@ -125,7 +127,7 @@ def test_position_d_on_error_would_overshoot_more(os4_design):
     pdt1 = p.k_p_rad_per_m * control.tf([p.t_d_s, 1], [p.t_f_s, 1])
     cl = control.feedback(pdt1 * plant, 1)
     info = control.step_info(cl, T=np.arange(0.0, 40.0, 1e-3))
-    assert info['Overshoot'] > 20.0
+    assert info['Overshoot'] >= 27.0
 
 
 def test_height_itae_gains_match_spec(os4_design):

@@ -15,7 +15,9 @@ SQUARE = np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 5.0], [0.0, 5.0]])
 def test_prepare_mission_variants():
     lqt = prepare_mission(SQUARE, MissionVariant.LQT)
     star = prepare_mission(SQUARE, MissionVariant.LQT_STAR)
-    assert lqt.reference_duration_s == pytest.approx(19.54, abs=0.01)
+    # MODEL_SPEC 9.3: T = 19.5 s for the Ho-Cook plan (v_max 2, a_max 0.5, no refinement); the
+    # spec gives it to 0.1 s, so +-0.05 s is its tolerance (measured 19.54 s)
+    assert lqt.reference_duration_s == pytest.approx(19.5, abs=0.05)
     assert star.reference_duration_s == pytest.approx(7.5, abs=1e-9)
     assert lqt.duration_s == pytest.approx(lqt.reference_duration_s + 8.0, abs=0.011)
     path = lqt.planned_path()
