@@ -151,8 +151,14 @@ class Mixer:
     def __init__(self, params: VehicleParams,
                  rotor_scale_compensation: Optional[Sequence[float]] = None,
                  characteristic: Optional[StaticCharacteristic] = None) -> None:
-        if getattr(params, 'configuration', 'x') != 'x':
-            raise ValueError("Mixer: only the 'x' configuration is implemented (MODEL_SPEC 1)")
+        configuration = getattr(params, 'configuration', 'x')
+        if configuration != 'x':
+            # The plant simulates '+', but the mixer signs (MODEL_SPEC 6.1) and the angle design
+            # (K_A with the D/sqrt(2) arm) are the 'x' layout's: refuse rather than fly it wrong.
+            raise ValueError(
+                f"vehicle.configuration: {configuration!r} is not supported by the controllers "
+                "(the mixer of MODEL_SPEC 6.1 and the angle design are for the 'x' layout); "
+                "use 'x'")
         self.u_max_v = float(params.u_max_v)
         self.characteristic = characteristic or StaticCharacteristic(params)
         if rotor_scale_compensation is not None:

@@ -124,7 +124,9 @@ def test_rotor_scale_compensation(os4):
 
 
 def test_bad_configuration_and_scale(os4):
-    with pytest.raises(ValueError):
+    # the plant supports '+', the controllers do not: a clear refusal naming the parameter
+    # (a node turns it into a configure refusal), never a silently wrong mix
+    with pytest.raises(ValueError, match=r"vehicle\.configuration: '\+' is not supported.*'x'"):
         Mixer(replace(os4, configuration='+'))
     with pytest.raises(ValueError):
         Mixer(os4, rotor_scale_compensation=(1.0, 0.0, 1.0, 1.0))
