@@ -49,6 +49,10 @@ class FlyByWireConfig:
         throttle_rate_m_s: height-reference rate at full throttle [m/s] ([PROP] 0.5).
         rest_v_ref_m_s: |v_ref| below this counts as sticks at rest [m/s] (0.05).
         rest_v_m_s: |v| below this counts as vehicle at rest [m/s] (0.2).
+        drag_per_s: linear horizontal drag d of the vehicle [1/s] for the feed-forward
+            atan(d v_ref / g) ([PROP] default: the OS4's 0.1505, models.horizontal_drag_per_s of
+            quad_control.core.design; 0 switches the feed-forward off).
+        gravity_m_s2: g of the feed-forward [m/s^2].
     """
 
     k_v_rad_per_m_s: float = 0.15
@@ -61,6 +65,8 @@ class FlyByWireConfig:
     throttle_rate_m_s: float = 0.5
     rest_v_ref_m_s: float = 0.05
     rest_v_m_s: float = 0.2
+    drag_per_s: float = 0.1505
+    gravity_m_s2: float = 9.806
 
     def __post_init__(self) -> None:
         if not self.k_v_rad_per_m_s > 0.0:
@@ -73,6 +79,10 @@ class FlyByWireConfig:
             raise ValueError(f'deadband must be in [0, 1), got {self.deadband}')
         if not self.throttle_rate_m_s >= 0.0:
             raise ValueError(f'throttle_rate_m_s must be >= 0, got {self.throttle_rate_m_s}')
+        if not (math.isfinite(self.drag_per_s) and self.drag_per_s >= 0.0):
+            raise ValueError(f'drag_per_s must be finite and >= 0, got {self.drag_per_s}')
+        if not self.gravity_m_s2 > 0.0:
+            raise ValueError(f'gravity_m_s2 must be > 0, got {self.gravity_m_s2}')
 
 
 @dataclass(frozen=True)
@@ -163,7 +173,9 @@ def world_to_yaw_frame(v_world_xy, yaw_rad: float) -> np.ndarray:
 
 def velocity_controller(v_ref_body, v_body, config: FlyByWireConfig
                         ) -> Tuple[float, float, bool]:
-    """P velocity controller of section 6.7.
+    """P velocity controller of section 6.7 with the drag feed-forward (module docstring).
+
+    theta_ref = sat(K_v e_x + atan(d v_ref,x / g)), phi_ref = -sat(K_v e_y + atan(d v_ref,y / g)).
 
     Args:
         v_ref_body: (2,) reference in the yaw-aligned frame [m/s].
@@ -175,8 +187,10 @@ def velocity_controller(v_ref_body, v_body, config: FlyByWireConfig
     """
     e = np.asarray(v_ref_body, dtype=float) - np.asarray(v_body, dtype=float)
     lim = config.tilt_limit_rad
-    pitch_raw = config.k_v_rad_per_m_s * e[0]
-    roll_raw = -config.k_v_rad_per_m_s * e[1]
+    v_ref = np.asarray(v_ref_body, dtype=float)
+    ff = np.arctan(config.drag_per_s * v_ref / config.gravity_m_s2)
+    pitch_raw = config.k_v_rad_per_m_s * e[0] + float(ff[0])
+    roll_raw = -(config.k_v_rad_per_m_s * e[1] + float(ff[1]))
     sat = abs(pitch_raw) > lim or abs(roll_raw) > lim
     return float(np.clip(roll_raw, -lim, lim)), float(np.clip(pitch_raw, -lim, lim)), sat
 

@@ -51,6 +51,8 @@ def test_velocities_within_10_percent(run):
         j = window(b.t_s, t0, t1 - 0.01)
         v = b.velocity_m_s[j, :2]
         assert np.all(np.abs(v[:, axis] - v_ref[axis]) <= 0.10 * abs(v_ref[axis]))
+        # the drag feed-forward removes the P loop's steady error (9.3 % without it; 0.3 % with)
+        assert np.all(np.abs(v[:, axis] - v_ref[axis]) <= 0.02 * abs(v_ref[axis]))
         assert np.all(np.abs(v[:, 1 - axis]) < 0.02)
         assert set(n.mode[window(n.t_s, t0, t1 - 0.01)]) == {'FLY_BY_WIRE'}
     assert abs(map_sticks(StickInput(y=-1.0), cfg)[0][1]) == pytest.approx(2.0)

@@ -31,10 +31,18 @@ def test_stick_mapping_scale_sign_and_limit():
 
 
 def test_velocity_law_gain_sign_and_clamp():
+    # K_v e plus the drag feed-forward atan(d v_ref / g), d = 0.1505 1/s (OS4), g = 9.806
     roll, pitch, sat = velocity_controller([0.5, 0.0], [0.0, 0.0], CFG)
-    assert pitch == pytest.approx(0.15 * 0.5) and roll == 0.0 and not sat
+    assert pitch == pytest.approx(0.15 * 0.5 + math.atan(0.1505 * 0.5 / 9.806)) and roll == 0.0
+    assert not sat
     roll, pitch, sat = velocity_controller([0.0, 0.4], [0.0, 0.0], CFG)
-    assert roll == pytest.approx(-0.15 * 0.4) and pitch == 0.0     # +y (left) -> roll right-down<0
+    assert roll == pytest.approx(-(0.15 * 0.4 + math.atan(0.1505 * 0.4 / 9.806)))
+    assert pitch == 0.0                                   # +y (left) -> roll right-down < 0
+    # at the reference the feed-forward alone holds the drag tilt; with it off, the pure P law
+    roll, pitch, _ = velocity_controller([1.0, 0.0], [1.0, 0.0], CFG)
+    assert pitch == pytest.approx(math.atan(0.1505 / 9.806))
+    roll, pitch, _ = velocity_controller([0.5, 0.0], [0.1, 0.0], FlyByWireConfig(drag_per_s=0.0))
+    assert pitch == pytest.approx(0.15 * 0.4)
     roll, pitch, sat = velocity_controller([2.0, -2.0], [0.0, 0.0], CFG)
     assert sat and pitch == pytest.approx(LIM) and roll == pytest.approx(LIM)
 
@@ -51,7 +59,7 @@ def test_update_uses_body_frame_velocity():
     fbw.reset(5.0)
     # yaw 90 deg, flying north at 1 m/s = forward in body; stick 0.6 -> 1.2 m/s forward
     cmd = fbw.update(0.0, StickInput(x=0.6), [0, 0, 5], [0.0, 1.0], math.pi / 2)
-    assert cmd.pitch_ref_rad == pytest.approx(0.15 * 0.2)
+    assert cmd.pitch_ref_rad == pytest.approx(0.15 * 0.2 + math.atan(0.1505 * 1.2 / 9.806))
     assert cmd.roll_ref_rad == pytest.approx(0.0, abs=1e-12)
     assert cmd.phase is FbwPhase.ACTIVE
 
@@ -103,3 +111,5 @@ def test_config_validation():
         FlyByWireConfig(deadband=1.0)
     with pytest.raises(ValueError):
         FlyByWireConfig(k_v_rad_per_m_s=0.0)
+    with pytest.raises(ValueError):
+        FlyByWireConfig(drag_per_s=-0.1)
