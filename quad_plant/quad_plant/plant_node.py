@@ -10,7 +10,8 @@ Publishes
                                                     effort = motor current [A]
     /diagnostics         diagnostic_msgs/DiagnosticArray: refused/clamped commands, command
                          timeout (motors off), loop latency p50/p99, achieved real-time factor,
-                         electrical energy per rotor
+                         electrical energy per rotor, messages published per stream
+                         (<stream>_published; odom/rotor_state include the one of that tick)
 Subscribes
     motor_cmd            sensor_msgs/JointState     effort = voltage [V] for rotor_1..rotor_4
 Parameters (ros2_ws/config/plant.yaml; all read-only after start)
@@ -150,6 +151,8 @@ class PlantSim(Node):
         self.last_cmd_step: int | None = None
         self.timed_out = True
         self.counts = {'refused': 0, 'clamped': 0, 'timeouts': 0, 'commands': 0}
+        # messages published per stream (the recorder's zero-drop check compares with these)
+        self.published = {'clock': 0, 'imu': 0, 'odom': 0, 'rotor_state': 0}
         self.latency_ms: deque = deque(maxlen=5000)
         self.imu_wall: dict[int, float] = {}
         self.awaiting_stamp: int | None = None
@@ -297,6 +300,7 @@ class PlantSim(Node):
     # --- outputs -------------------------------------------------------------------------
     def _publish_clock(self) -> None:
         self.pub_clock.publish(Clock(clock=ns_to_stamp(self.t_ns)))
+        self.published['clock'] += 1
 
     def _publish_imu(self) -> None:
         out = self.plant.outputs(self.x, self.voltages)
@@ -315,6 +319,7 @@ class PlantSim(Node):
             for k in sorted(self.imu_wall)[:100]:
                 del self.imu_wall[k]
         self.pub_imu.publish(msg)
+        self.published['imu'] += 1
 
     def _publish_odom(self) -> None:
         x = self.x
@@ -334,12 +339,14 @@ class PlantSim(Node):
         msg.twist.twist.angular.x, msg.twist.twist.angular.y, msg.twist.twist.angular.z = (
             float(w[0]), float(w[1]), float(w[2]))
         self.pub_odom.publish(msg)
+        self.published['odom'] += 1
         out = self.plant.outputs(x, self.voltages)
         rs = JointState(name=list(topics.ROTOR_NAMES),
                         velocity=[float(o) for o in x[st.ROTOR_SPEED]],
                         effort=[float(i) for i in out.current_a])
         rs.header.stamp = stamp
         self.pub_rotor.publish(rs)
+        self.published['rotor_state'] += 1
 
     def _publish_health(self) -> None:
         wall = time.monotonic() - self.wall_start
@@ -357,7 +364,8 @@ class PlantSim(Node):
             clamped=self.counts['clamped'], timeouts=self.counts['timeouts'],
             energy_j_total=float(np.sum(energy)),
             **{f'energy_j_rotor_{i + 1}': float(e) for i, e in enumerate(energy)},
-            z_m=float(self.x[2]))
+            z_m=float(self.x[2]),
+            **{f'{k}_published': n for k, n in self.published.items()})
         self.diag.publish_periodic()
 
 
