@@ -1,20 +1,22 @@
 """Re-drive: a recorded flight replayed into fresh control nodes makes them recompute its commands.
 
-Phase 1 flies plant_sim + the three control layers on a position request and records it.
-Phase 2 starts fresh control layers and the replayer with ``redrive:=true`` (state and
-references only, /clock from the bag) and records what the layers publish. The height layer is
-a deterministic function of the odom stream and the reference, so its recomputed thrust_cmd,
-paired with the recorded one by header stamp (= the odom stamp it was computed from), must
-follow the recorded one. They need not be identical: a bag stamps each message with its receive
-time on the recorder's (sim) clock, so the single position_ref can be replayed a few odom ticks
-later than the layer got it in flight; the automaton then switches a little later and its
-frozen integrator keeps an offset (seen: 0.06 N and 0.81 N of the 5.2 N hover thrust; runs
-without the shift agree to < 1 mN). So the check, on the second half of the flight after the
-climb, is that the recomputed commands stay within 20 % of the hover thrust of the recorded ones
-(median) and 30 % (95th percentile): a replay that fed the layers nothing, the wrong state or no
-reference would not. Coverage is not 100 %: a control subscriber has depth 10 by design (it must not work off a
-backlog), so on a loaded machine either run may skip an odom sample; what is asserted is that
-most commands have a twin and that twins agree.
+Phase 1 flies plant_sim + the three control layers on a position request (a 0.4 m climb: the
+height automaton goes through CHANGE, SETTLE and HOVER) and records it. Phase 2 starts fresh
+control layers and the replayer with ``redrive:=true`` (state and references only, /clock from
+the bag) and records what the layers publish. The height layer is a deterministic function of
+the odom stream and the reference, so its recomputed thrust_cmd, paired with the recorded one by
+header stamp (= the odom stamp it was computed from), must be the recorded one: the replayer
+plays the state and the reference at their senders' header stamps (replay.py, ``order``), so the
+reference reaches the re-driven layers between the same two odom samples as in flight, not a few
+ticks later as its receive time at the recorder would place it; and it waits after each odom
+until the height and position layers have answered it (``lockstep_on``), so a stalled process on
+a loaded machine cannot hand the layers a backlog whose callbacks run out of order (seen before:
+the replayer 0.4 s late at the start, CHANGE entered 16 ticks late, 0.49 N of integrator offset). Asserted over the whole flight,
+CHANGE included: median and 95th percentile of the difference < 1 mN (measured: 0.0 mN at
+every one of 552 pairs; a layer that outputs the hover feed-forward, is fed
+the wrong state, or gets the reference late would be off by tenths of a newton), and most
+commands have a twin (a control subscriber has depth 10 by design, so on a loaded machine either
+run may skip an odom sample).
 """
 import signal
 
@@ -77,7 +79,11 @@ def test_redrive_recomputes_the_recorded_commands(tmp_path, node_logs, ros_env):
                                              'wait_for_subscribers_s': 60.0,
                                              # height + position layers and the recorder
                                              'wait_topics': ['position_ref', 'odom'],
-                                             'min_subscribers': 3}),
+                                             'min_subscribers': 3,
+                                             # each odom waits for the layers' answers to it
+                                             'lockstep_on': 'odom',
+                                             'lockstep_answers': ['thrust_cmd',
+                                                                  'attitude_cmd']}),
                            node_logs / 'replayer.log', env=ros_env)
     procs = [_recorder(node_logs, ros_env, 'redrive', bag2), *_layers(node_logs, ros_env, 'rd')]
     try:
@@ -90,6 +96,7 @@ def test_redrive_recomputes_the_recorded_commands(tmp_path, node_logs, ros_env):
     finally:
         codes = _stop(procs)
     assert replayer.proc.returncode == 0, replayer.output()
+    assert 'lockstep on /quad/odom' in replayer.output(), replayer.output()
     assert codes[0] == 0, procs[0].output()
 
     flown, redriven = load_flight(bag1), load_flight(bag2)
@@ -103,10 +110,11 @@ def test_redrive_recomputes_the_recorded_commands(tmp_path, node_logs, ros_env):
     ok = (idx < len(t1)) & (np.abs(t1[np.minimum(idx, len(t1) - 1)] - t2) < 1e-5)
     assert ok.sum() > 200 and ok.sum() > 0.5 * len(t1), (ok.sum(), len(t1), len(t2))
     diff = np.abs(f1[idx[ok]] - f2[ok])
-    late = diff[len(diff) // 2:]
-    hover_n = 0.53 * 9.806
-    assert np.median(late) < 0.2 * hover_n and np.percentile(late, 95) < 0.3 * hover_n, \
-        (np.median(late), np.percentile(late, 95), late.max())
+    print(f're-drive thrust difference over {len(diff)} pairs: median {np.median(diff) * 1e3:.3f} '
+          f'mN, p95 {np.percentile(diff, 95) * 1e3:.3f} mN, max {diff.max() * 1e3:.1f} mN')
+    # the whole flight, the climb (CHANGE) included
+    assert np.median(diff) < 1e-3, (np.median(diff), np.percentile(diff, 95), diff.max())
+    assert np.percentile(diff, 95) < 1e-3, np.percentile(diff, 95)
     # and the re-driven layers also produced attitude and motor commands from the replay
     assert len(redriven.attitude_cmd.t) > 0.8 * len(flown.attitude_cmd.t)
     assert len(redriven.motor_cmd.t) > 0.5 * len(flown.motor_cmd.t)

@@ -7,10 +7,20 @@ Re-drive preset (``REDRIVE_TOPICS``): replay the plant's state and the executive
 every control-layer output, so the control nodes running downstream recompute their commands
 from recorded state and references, open loop (their commands do not move the recorded vehicle).
 Record the recomputed commands with a recorder and compare them with the original bag.
+
+Schedule (``order``): a bag stamps every message with its *receive* time at the recorder, so a
+reference that reached the recorder a few odom ticks late is replayed a few ticks late, and the
+re-driven layers switch later than in flight. ``order='header'`` (the re-drive default) plays every
+message that starts with a std_msgs/Header at its *sender's* header stamp instead (read from the
+recorded CDR bytes, which the recorder keeps unchanged), and the others at their bag time: the
+replayed state and references reach the layers in the order of their stamps. A stamp is trusted
+only within ``HEADER_WINDOW_NS`` before its bag time (a zero or very old stamp falls back to
+the bag time), which keeps the reordering a bounded, streaming one.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+import heapq
 from pathlib import Path
 from typing import Iterator, Sequence
 
@@ -30,6 +40,36 @@ REDRIVE_EXCLUDE = (
     T.MOTOR_CMD, T.THRUST_CMD, T.ATTITUDE_CMD, T.PLANNED_PATH, T.DIAGNOSTICS, T.CLOCK,
     *(T.state_topic(x) for x in T.LAYERS),
 )
+
+
+#: how far before its bag (receive) time a header stamp may lie and still be used [ns]
+HEADER_WINDOW_NS = 2_000_000_000
+ORDERS = ('bag', 'header')
+
+
+def has_header(msgtype: str) -> bool:
+    """Whether a message type's first field is a std_msgs/Header (Jazzy typestore)."""
+    from rosbags.typesys import get_typestore, Stores
+    try:
+        fields = get_typestore(Stores.ROS2_JAZZY).fielddefs[msgtype][1]
+    except KeyError:
+        return False
+    return bool(fields) and fields[0][1][1] == 'std_msgs/msg/Header'
+
+
+def header_stamp_ns(data: bytes | memoryview) -> int:
+    """The header stamp [ns] of a CDR-serialized message that starts with a std_msgs/Header.
+
+    Layout: 4 bytes of encapsulation (byte 1: 0 big, 1 little endian), then stamp.sec (int32)
+    and stamp.nanosec (uint32).
+    """
+    b = bytes(data[:12])
+    if len(b) < 12:
+        raise ValueError('message too short for a header')
+    order = 'little' if b[1] & 1 else 'big'
+    sec = int.from_bytes(b[4:8], order, signed=True)
+    nsec = int.from_bytes(b[8:12], order, signed=False)
+    return sec * 1_000_000_000 + nsec
 
 
 def matches(topic: str, pattern: str) -> bool:
@@ -122,12 +162,43 @@ class ReplayPlan:
     def duration_ns(self) -> int:
         return max(0, self.end_ns - self.start_ns)
 
-    def messages(self) -> Iterator[tuple[int, str, bytes]]:
-        """(bag t_ns, topic, CDR bytes) of the selection in time order, within [start, end]."""
+    def messages(self, order: str = 'bag') -> Iterator[tuple[int, str, bytes]]:
+        """(t_ns, topic, CDR bytes) of the selection within [start, end], in schedule order.
+
+        Args:
+            order: ``'bag'``: t_ns is the bag (receive) time; ``'header'``: t_ns is the sender's
+                header stamp for messages with a std_msgs/Header (within HEADER_WINDOW_NS before
+                the bag time, else the bag time), the bag time for the others; t_ns never
+                decreases (ties keep the bag order).
+        """
+        if order not in ORDERS:
+            raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
         conns = [c for c in self._reader.connections if c.topic in self.specs]
-        for conn, t_ns, data in self._reader.messages(connections=conns, start=self.start_ns,
-                                                     stop=self.end_ns + 1):
-            yield t_ns, conn.topic, data
+        stream = self._reader.messages(connections=conns, start=self.start_ns,
+                                       stop=self.end_ns + 1)
+        if order == 'bag':
+            for conn, t_ns, data in stream:
+                yield t_ns, conn.topic, data
+            return
+        headered = {t: has_header(spec.msgtype) for t, spec in self.specs.items()}
+        heap: list[tuple[int, int, str, bytes]] = []
+        for seq, (conn, t_ns, data) in enumerate(stream):
+            sched = t_ns
+            if headered[conn.topic]:
+                try:
+                    stamp = header_stamp_ns(data)
+                except ValueError:
+                    stamp = t_ns
+                if t_ns - HEADER_WINDOW_NS <= stamp <= t_ns:
+                    sched = stamp
+            heapq.heappush(heap, (sched, seq, conn.topic, data))
+            # nothing later in the bag can be scheduled before t_ns - window
+            while heap and heap[0][0] <= t_ns - HEADER_WINDOW_NS:
+                s_ns, _, topic, d = heapq.heappop(heap)
+                yield s_ns, topic, d
+        while heap:
+            s_ns, _, topic, d = heapq.heappop(heap)
+            yield s_ns, topic, d
 
     def close(self) -> None:
         try:

@@ -27,6 +27,17 @@ Parameters:
         <layer>/enable, goal_pose, waypoints, /joy) are replayed; motor_cmd, thrust_cmd,
         attitude_cmd, <layer>/state, planned_path and /diagnostics are not, so the control nodes
         downstream recompute their commands from the recorded state (open loop, for analysis).
+    order (str, 'auto'): the schedule; 'bag' plays every message at its bag (receive) time,
+        'header' plays messages with a std_msgs/Header at their sender's header stamp
+        (replay.py), 'auto' = 'header' with ``redrive``, else 'bag'.
+    lockstep_on (str, ''): a replayed topic (e.g. ``odom``) after each message of which the
+        replayer waits until every topic in ``lockstep_answers`` has published a message with
+        the same header stamp (the re-driven layers stamp their commands with the state's
+        stamp), at most ``lockstep_timeout_s`` of wall time: the layers are never handed a
+        backlog, so a loaded machine cannot reorder state and references. '' = open loop.
+    lockstep_answers (str[], []): the answer topics (e.g. thrust_cmd, attitude_cmd).
+    lockstep_timeout_s (float, 0.5): the bounded wait per message [s, wall]; the misses are
+        counted in the final report.
     publish_clock (bool, True): drive /clock from the bag timeline.
     clock_rate_hz (float, 100.0): /clock publication rate (wall clock).
     wait_for_subscribers_s (float, 5.0): before starting, wait (at most this long) until every
@@ -76,6 +87,14 @@ PARAMS = (
     Param('exclude', [''], 'topics not to replay', read_only=True),
     Param('redrive', False, 'open-loop re-drive preset (state + references, no commands)',
           read_only=True),
+    Param('order', 'auto', "schedule: bag (receive) time, sender's header stamp, or auto "
+          '(header with redrive)', choices=('auto', 'bag', 'header'), read_only=True),
+    Param('lockstep_on', '', 'after each message of this topic wait for the answers',
+          read_only=True),
+    Param('lockstep_answers', [''], 'topics whose message with the same stamp is awaited',
+          read_only=True),
+    Param('lockstep_timeout_s', 0.5, 'bounded wait for the answers [s, wall]', min=0.001,
+          max=60.0, read_only=True),
     Param('publish_clock', True, 'drive /clock from the bag timeline', read_only=True),
     Param('clock_rate_hz', 100.0, '/clock publication rate (wall clock)', min=1.0, max=10000.0,
           read_only=True),
@@ -139,13 +158,74 @@ class ReplayerNode(Node):
             self.pubs[topic] = self.create_publisher(cls, topic, qos_to_rclpy(spec.qos))
         self.clock_pub = (self.create_publisher(Clock, CLOCK, Q.CLOCK)
                           if p['publish_clock'] else None)
+        self.order = (p['order'] if p['order'] != 'auto'
+                      else ('header' if p['redrive'] else 'bag'))
         self.diag = DiagnosticsReporter(self)
+        self._setup_lockstep()
         self.published = 0
         self._last_clock_ns = 0
         self.lateness_s: list[float] = []
         self.get_logger().info(
             f'replaying {self.plan.bag}: {len(self.pubs)} topics, '
-            f'{self.plan.duration_ns * 1e-9:.3f} s at rate {p["rate"]}')
+            f'{self.plan.duration_ns * 1e-9:.3f} s at rate {p["rate"]}, {self.order} order')
+
+    def _setup_lockstep(self) -> None:
+        from quad_msgs_tools.bag.replay import has_header
+        self.lock_topic = None
+        self.lock_misses = 0
+        self.lock_waits = 0
+        self._answers: dict[str, set[int]] = {}
+        self._answer_cv = threading.Condition()
+        on = self.p['lockstep_on']
+        if not on:
+            return
+        hits = [t for t in self.pubs if matches(t, on)]
+        if len(hits) != 1 or not has_header(self.plan.specs[hits[0]].msgtype):
+            raise ConfigError(f"parameter 'lockstep_on': {on!r} is not one replayed topic with "
+                              f'a header (replayed: {sorted(self.pubs)})')
+        answers = [a for a in self.p['lockstep_answers'] if a]
+        if not answers:
+            raise ConfigError("parameter 'lockstep_answers': lockstep_on needs answer topics")
+        self.lock_topic = hits[0]
+        for a in answers:
+            name = self.resolve_topic_name(a)
+            if name in self.pubs:
+                raise ConfigError(f"parameter 'lockstep_answers': {name} is replayed itself")
+            self._answers[name] = set()
+            self.create_subscription(
+                _import_type(self._answer_type(a)), name,
+                lambda data, n=name: self._on_answer(n, data), Q.COMMAND, raw=True)
+
+    def _answer_type(self, topic: str) -> str:
+        from quad_msgs_tools import topics as T
+        types = {T.THRUST_CMD: 'geometry_msgs/msg/WrenchStamped',
+                 T.ATTITUDE_CMD: 'geometry_msgs/msg/QuaternionStamped',
+                 T.MOTOR_CMD: 'sensor_msgs/msg/JointState'}
+        rel = topic.lstrip('/').split('/')[-1]
+        for k, v in types.items():
+            if k.split('/')[-1] == rel:
+                return v
+        raise ConfigError(f"parameter 'lockstep_answers': {topic} is not a command topic "
+                          f'({sorted(types)})')
+
+    def _on_answer(self, topic: str, data: bytes) -> None:
+        from quad_msgs_tools.bag.replay import header_stamp_ns
+        with self._answer_cv:
+            self._answers[topic].add(header_stamp_ns(data))
+            self._answer_cv.notify_all()
+
+    def _await_answers(self, stamp_ns: int, ok) -> None:
+        deadline = time.monotonic() + float(self.p['lockstep_timeout_s'])
+        self.lock_waits += 1
+        with self._answer_cv:
+            while not all(stamp_ns in got for got in self._answers.values()):
+                left = deadline - time.monotonic()
+                if left <= 0.0 or not ok():
+                    self.lock_misses += 1
+                    return
+                self._answer_cv.wait(timeout=min(left, 0.05))
+            for got in self._answers.values():      # keep the sets small
+                got.difference_update([s for s in got if s <= stamp_ns])
 
     def wait_for_subscribers(self, ok) -> None:
         wanted = [t for t in self.p['wait_topics'] if t]
@@ -173,7 +253,7 @@ class ReplayerNode(Node):
             wall0 = time.monotonic()
             t0 = self.plan.start_ns
             next_clock = wall0
-            for t_ns, topic, data in self.plan.messages():
+            for t_ns, topic, data in self.plan.messages(self.order):
                 pub = self.pubs.get(topic)
                 if pub is None:
                     continue
@@ -196,6 +276,11 @@ class ReplayerNode(Node):
                 pub.publish(data)
                 self.published += 1
                 self.lateness_s.append(time.monotonic() - due)
+                if topic == self.lock_topic:
+                    from quad_msgs_tools.bag.replay import header_stamp_ns
+                    self._await_answers(header_stamp_ns(data), ok)
+                    # the schedule stays absolute but never runs ahead of the layers
+                    wall0 = max(wall0, time.monotonic() - (t_ns - t0) * 1e-9 / rate)
             if not self.p['loop']:
                 return
             shift_ns += span_ns
@@ -215,6 +300,9 @@ class ReplayerNode(Node):
                    for k in (50, 99)}
             text = (f'published {self.published} messages; lateness p50 {pct[50]:.3f} ms, '
                     f'p99 {pct[99]:.3f} ms, max {late[-1] * 1e3:.3f} ms')
+            if self.lock_topic is not None:
+                text += (f'; lockstep on {self.lock_topic}: {self.lock_waits} waits, '
+                         f'{self.lock_misses} timed out')
             level = OK if late[-1] < 0.05 else WARN
         else:
             text, level = 'published 0 messages', WARN

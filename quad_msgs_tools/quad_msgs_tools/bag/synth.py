@@ -129,8 +129,11 @@ class SyntheticBag:
                      child_frame_id='base_link', pose=pose, twist=tw)
         return self.write(rel, 'nav_msgs/msg/Odometry', t_ns, m)
 
-    def pose(self, rel: str, t_ns: int, pos, yaw: float = 0.0) -> bytes:
-        m = self.msg('geometry_msgs/msg/PoseStamped', header=self.header(t_ns),
+    def pose(self, rel: str, t_ns: int, pos, yaw: float = 0.0,
+             stamp_ns: int | None = None) -> bytes:
+        """PoseStamped at bag time ``t_ns``, header stamp ``stamp_ns`` (default: ``t_ns``)."""
+        m = self.msg('geometry_msgs/msg/PoseStamped',
+                     header=self.header(t_ns if stamp_ns is None else stamp_ns),
                      pose=self._pose(pos, quat_from_euler(0.0, 0.0, yaw)))
         return self.write(rel, 'geometry_msgs/msg/PoseStamped', t_ns, m)
 

@@ -53,3 +53,36 @@ def test_plan_window(tmp_path):
         ReplayPlan(tmp_path / 'b', start_offset_s=5.0)
     with pytest.raises(BagError, match='no topic selected'):
         ReplayPlan(tmp_path / 'b', topics=['imu'])
+
+
+def test_header_order_replays_a_late_recorded_reference_at_its_stamp(tmp_path):
+    # odom every 10 ms; a position_ref sent right after odom 5 (stamp 50 ms) reached the recorder
+    # only after odom 8 (bag time 85 ms); mode (no header) at its bag time; a pose whose stamp
+    # is 0 (never set; more than HEADER_WINDOW_NS old) falls back to its bag time
+    from quad_msgs_tools.bag.replay import header_stamp_ns
+    ms = 1_000_000
+    with SyntheticBag(tmp_path / 'b') as b:
+        for k in range(12):
+            b.odom(10_000 * ms + k * 10 * ms, (k, 0, 0))
+        ref = b.pose('position_ref', 10_085 * ms, (1, 2, 3), stamp_ns=10_050 * ms)
+        b.string('mode', 10_087 * ms, 'POSITION')
+        b.pose('goal_pose', 10_095 * ms, (0, 0, 1), stamp_ns=0)
+    assert header_stamp_ns(ref) == 10_050 * ms
+    plan = ReplayPlan(tmp_path / 'b', redrive=True)
+    try:
+        by_bag = [(t, topic) for t, topic, _ in plan.messages('bag')]
+        by_header = [(t, topic) for t, topic, _ in plan.messages('header')]
+        with pytest.raises(ValueError):
+            list(plan.messages('receive'))
+    finally:
+        plan.close()
+    assert by_bag.index((10_085 * ms, '/quad/position_ref')) == 9          # after odom 8
+    i = by_header.index((10_050 * ms, '/quad/position_ref'))
+    assert by_header[i - 1] == (10_050 * ms, '/quad/odom')                # right after odom 5
+    assert by_header[i + 1] == (10_060 * ms, '/quad/odom')
+    assert (10_087 * ms, '/quad/mode') in by_header                        # no header: bag time
+    assert (10_095 * ms, '/quad/goal_pose') in by_header                   # stamp 0: bag time
+    assert [t for t, _ in by_header] == sorted(t for t, _ in by_header)
+    assert sorted(by_header) == sorted(
+        [(t, x) for t, x in by_bag if x != '/quad/position_ref'] + [(10_050 * ms,
+                                                                     '/quad/position_ref')])
