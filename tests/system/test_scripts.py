@@ -2,7 +2,10 @@
 
 Every process the graph script starts is listed in its output ("started NAME (pid N)"); after
 the script ends none of those PIDs may be alive. The fly test checks the metrics quad-bag
-computes from the recorded bag.
+computes from the recorded bag: every waypoint passed within 0.25 m (MODEL_SPEC 9.3 C3), no
+message of the plant's streams lost by the recorder (the bag holds exactly what the plant's own
+publish counters say it sent over a window of the flight), and the electrical energy integrated
+from the bag within 5 % of the plant's own counter.
 """
 import json
 import os
@@ -44,6 +47,9 @@ def _short_graph(tmp_path: Path, scenario: Path, rtf: float = 3.0) -> Path:
             n['args'] = ['--file', str(scenario)]
         if n['name'] == 'plant_sim':
             n.setdefault('set', {})['real_time_factor'] = rtf
+            # lockstep as a readiness signal, not a 20 ms wall deadline: on a loaded machine
+            # the plant waits for the angle layer's answer instead of flying on without it
+            n['set']['lockstep_timeout_s'] = 1.0
     out = tmp_path / 'graph.yaml'
     out.write_text(yaml.safe_dump(spec))
     return out
@@ -85,13 +91,64 @@ def test_fly_script_records_and_scores_a_short_scenario(tmp_path, short_scenario
     for mode in ('TAKE_OFF', 'POSITION', 'TRAJECTORY', 'LANDING', 'LANDED'):
         assert mode in text, f'{mode} missing from the recorded mode transitions'
     dists = [p['min_dist_m'] for w in m['waypoints'] for p in w['points']]
-    assert len(dists) == 3 and max(dists) < 0.35, m['waypoints']
+    assert len(dists) == 3 and max(dists) < 0.25, m['waypoints']
     assert m['overall']['electrical_energy_j'] > 500.0  # ~35 W of hover power for > 30 s
-    # V*I integrated from the bag cannot exceed what the plant's own counter says was drawn;
-    # it falls short by what the recorder dropped under load (a clean-clone CI run: 5.7 %)
+    # zero drops: over a window of the flight the bag holds exactly what the plant published
+    counts = _plant_stream_counts(bag)
+    print(f'recorder vs plant over {counts["window_s"]:.1f} s of sim time: {counts}')
+    for stream in ('odom', 'rotor_state', 'imu'):
+        assert counts[f'{stream}_bag'] == counts[f'{stream}_plant'], (stream, counts)
+    assert counts['recorder_dropped'] == 0, counts
+    # V*I integrated from the bag against the plant's own counter: within 5 %
     e_bag, e_plant = m['overall']['electrical_energy_j'], m['overall']['electrical_energy_diag_j']
-    assert 0.85 * e_plant < e_bag < 1.02 * e_plant, (e_bag, e_plant)
+    assert abs(e_bag - e_plant) <= 0.05 * e_plant, (e_bag, e_plant)
     assert 'summary:' in res.stdout and 'waypoints' in res.stdout
+
+
+def _plant_stream_counts(bag: Path) -> dict:
+    """Messages of the plant's streams in the bag vs the plant's publish counters.
+
+    The window runs from the first plant health status at least 1 s of sim time after the first
+    recorded odom (every stream subscribed by then) to the last one. The plant publishes odom and
+    rotor_state before its health status of the same tick, imu after it, so the status at sim
+    time T counts odom/rotor_state stamped <= T and imu stamped < T.
+    """
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import get_typestore, Stores
+    stamps: dict[str, list[int]] = {'odom': [], 'rotor_state': [], 'imu': []}
+    status = []        # (sim t_ns, {key: value}) of the plant
+    dropped = []
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+        conns = [c for c in r.connections
+                 if c.topic in ('/diagnostics', '/quad/odom', '/quad/rotor_state', '/quad/imu')]
+        for conn, _t, data in r.messages(connections=conns):
+            msg = r.deserialize(data, conn.msgtype)
+            if conn.topic == '/diagnostics':
+                for st in msg.status:
+                    vals = {kv.key: kv.value for kv in st.values}
+                    if st.name.endswith('plant') and 'odom_published' in vals:
+                        status.append((round(float(vals['sim_time_s']) * 1e9), vals))
+                    elif st.name.endswith('recorder') and 'dropped' in vals:
+                        dropped.append(int(vals['dropped']))
+            else:
+                h = msg.header.stamp
+                stamps[conn.topic.rsplit('/', 1)[1]].append(h.sec * 10**9 + h.nanosec)
+    assert status and stamps['odom'], 'no plant status or odom in the bag'
+    t_first = min(stamps['odom']) + 10**9
+    start = next(s for s in status if s[0] >= t_first)
+    end = status[-1]
+    out = {'window_s': (end[0] - start[0]) * 1e-9,
+           'recorder_dropped': dropped[-1] if dropped else -1}
+    for stream, ts in stamps.items():
+        ts_arr = sorted(ts)
+        if stream == 'imu':
+            n_bag = sum(1 for t in ts_arr if start[0] <= t < end[0])
+        else:
+            n_bag = sum(1 for t in ts_arr if start[0] < t <= end[0])
+        out[f'{stream}_bag'] = n_bag
+        out[f'{stream}_plant'] = (int(end[1][f'{stream}_published'])
+                                  - int(start[1][f'{stream}_published']))
+    return out
 
 
 def test_graph_stops_everything_on_ctrl_c(tmp_path, short_scenario, ros_env):
@@ -102,10 +159,19 @@ def test_graph_stops_everything_on_ctrl_c(tmp_path, short_scenario, ros_env):
          '--run-dir', str(run_dir)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         text=True, env=ros_env)
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and not (run_dir / 'executive.log').exists():
+        # readiness, not a fixed sleep: stop once the vehicle has taken off (the executive
+        # logs the transition), i.e. every node is up and the flight is under way
+        log = run_dir / 'executive.log'
+
+        def flying() -> bool:
+            try:
+                return 'LANDED -> TAKE_OFF' in log.read_text()
+            except FileNotFoundError:
+                return False
+        deadline = time.monotonic() + 240
+        while time.monotonic() < deadline and not flying() and proc.poll() is None:
             time.sleep(0.2)
-        time.sleep(8.0)  # let everything start and fly a little
+        assert flying(), 'no take-off within 240 s'
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=90)
     finally:
@@ -152,4 +218,4 @@ def test_composed_graph_flies_the_short_scenario(tmp_path, short_scenario, ros_e
     modes = [tr['to'] for tr in m['transitions'] if tr['topic'] == 'mode']
     assert 'TRAJECTORY' in modes and modes[-1] == 'LANDED', modes
     dists = [p['min_dist_m'] for w in m['waypoints'] for p in w['points']]
-    assert len(dists) == 3 and max(dists) < 0.35, dists
+    assert len(dists) == 3 and max(dists) < 0.25, dists
