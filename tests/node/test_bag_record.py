@@ -6,6 +6,7 @@ import signal
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 import pytest
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosbags.interfaces import QosDurability, QosReliability
 from rosbags.rosbag2 import Reader
@@ -16,6 +17,11 @@ from quad_msgs_tools.bag.common import JOURNAL_NAME
 from quad_msgs_tools.testing import NodeProcess, node_argv, RosProbe, wait_until
 
 N_ODOM = 300
+#: the test publishers keep every sample until the recorder acknowledges it: with the contract's
+#: depth 10 a recorder descheduled for a few ms on a loaded machine would lose samples that were
+#: overwritten in the publisher's history, and the byte-for-byte check would fail for no fault
+DEEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=N_ODOM + 10,
+                  reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 
 @pytest.fixture
@@ -49,14 +55,14 @@ def test_record_byte_identical_and_clean_close(probe, node_logs, ros_env, tmp_pa
     pub_mode = probe.node.create_publisher(String, '/quad/mode', qos.LATCHED)
     mode_bytes = serialize_message(String(data='POSITION'))
     pub_mode.publish(mode_bytes)
-    pub_odom = probe.node.create_publisher(Odometry, '/quad/odom', qos.SENSOR)
+    pub_odom = probe.node.create_publisher(Odometry, '/quad/odom', DEEP)
     diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
     # what DDS delivers (the serialized payload may be padded to 4 bytes) is what must be in
     # the bag, byte for byte: a raw subscription in the probe sees the same bytes
     # (a second participant: within one participant FastDDS hands over the unpadded buffer)
     listener = RosProbe('bag_record_listener')
     wire = {'/quad/odom': [], '/quad/mode': []}
-    for topic, cls, prof in (('/quad/odom', Odometry, qos.SENSOR),
+    for topic, cls, prof in (('/quad/odom', Odometry, DEEP),
                              ('/quad/mode', String, qos.LATCHED)):
         listener.node.create_subscription(cls, topic, wire[topic].append, prof, raw=True)
     rec = recorder(bag, node_logs, ros_env, storage=storage)
@@ -129,7 +135,7 @@ def test_late_publisher_picked_up(probe, node_logs, ros_env, tmp_path):
         assert wait_until(lambda: journal_count(bag) >= 0, 20.0), rec.output()
         probe.spin_for(1.0)
         from geometry_msgs.msg import WrenchStamped
-        pub = probe.node.create_publisher(WrenchStamped, '/quad/thrust_cmd', qos.COMMAND)
+        pub = probe.node.create_publisher(WrenchStamped, '/quad/thrust_cmd', DEEP)
         assert probe.wait_for_subscribers(pub, 20.0), rec.output()
         for k in range(20):
             w = WrenchStamped()
@@ -152,7 +158,7 @@ def test_sim_time_stamps(probe, node_logs, ros_env, tmp_path):
     pub_mode = probe.node.create_publisher(String, '/quad/mode', qos.LATCHED)
     pub_mode.publish(String(data='POSITION'))
     pub_clock = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)
-    pub_odom = probe.node.create_publisher(Odometry, '/quad/odom', qos.SENSOR)
+    pub_odom = probe.node.create_publisher(Odometry, '/quad/odom', DEEP)
     base = {'bag_path': str(bag), 'discovery_period_s': 0.2, 'topics': ['odom', 'mode']}
     argv = node_argv('quad_msgs_tools.bag.recorder_node', params=base, use_sim_time=True)
     rec = NodeProcess(argv, node_logs / 'recorder_sim.log', env=ros_env).start()
