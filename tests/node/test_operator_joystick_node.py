@@ -3,7 +3,6 @@
 Each test starts one node (stopped by its PID in a finally) and a RosProbe on a private context.
 """
 import os
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
@@ -98,10 +97,19 @@ def _stamp(t_ns):
     return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
 
 
+def _t(m) -> float:
+    return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+
+
 def test_keyboard_through_a_pty(node_logs, ros_env):
+    # Timings are read from the node's own message stamps (its clock, the one key_hold_s runs
+    # on), not from this process's wall clock: a loaded machine delays what the probe sees, not
+    # what the node stamped. key_hold_s is 2 s so that "space centres before the hold" cannot
+    # be confused with the hold unless the probe stalls for 2 s.
     master, slave = os.openpty()
     slave_name = os.ttyname(slave)
-    proc = _start({'source': 'keyboard', 'keyboard_tty': slave_name, 'key_hold_s': 1.0,
+    hold_s = 2.0
+    proc = _start({'source': 'keyboard', 'keyboard_tty': slave_name, 'key_hold_s': hold_s,
                    'button_hold_s': 0.3, 'key_deflection': 0.5}, node_logs, ros_env)
     os.close(slave)
     try:
@@ -111,9 +119,11 @@ def test_keyboard_through_a_pty(node_logs, ros_env):
             _wait_joy_publisher(probe, proc)
             assert probe.spin_until(lambda: len(joys) > 5, 10.0), proc.output()
 
-            def seen(pred, timeout=3.0):
+            def seen(pred, timeout=10.0):
+                """The first message after now that satisfies pred (None on timeout)."""
                 start = len(joys)
-                return probe.spin_until(lambda: any(pred(m) for m in joys[start:]), timeout)
+                ok = probe.spin_until(lambda: any(pred(m) for m in joys[start:]), timeout)
+                return next((m for m in joys[start:] if pred(m)), None) if ok else None
 
             os.write(master, b'w')
             assert seen(lambda m: tuple(m.axes) == (0.0, 0.5, 0.0, 0.0)), proc.output()
@@ -123,25 +133,31 @@ def test_keyboard_through_a_pty(node_logs, ros_env):
             os.write(master, b't')
             assert seen(lambda m: m.buttons[0] == 1 and m.axes[1] == 0.5)
             os.write(master, b'qr')
-            assert seen(lambda m: m.axes[2] == 0.5 and m.axes[3] == 0.5)
-            t_release = time.monotonic()
-            # no more keys: the sticks spring back to centre after key_hold_s (1 s)
-            assert seen(lambda m: all(a == 0.0 for a in m.axes) and m.buttons[0] == 0)
-            assert time.monotonic() - t_release > 0.7
+            keyed = seen(lambda m: m.axes[2] == 0.5 and m.axes[3] == 0.5)
+            assert keyed
+            # no more keys: the sticks spring back to centre key_hold_s after the last key,
+            # not before (stamps of the node's messages)
+            back = seen(lambda m: all(a == 0.0 for a in m.axes) and m.buttons[0] == 0,
+                        timeout=hold_s + 10.0)
+            assert back, proc.output()
+            assert _t(back) - _t(keyed) >= hold_s - 0.05, (_t(keyed), _t(back))
+            between = [m for m in joys if _t(keyed) <= _t(m) < _t(back)]
+            assert all(m.axes[2] == 0.5 and m.axes[3] == 0.5 for m in between)
             os.write(master, b'W')
-            assert seen(lambda m: m.axes[1] == 1.0)
-            t_space = time.monotonic()
+            pushed = seen(lambda m: m.axes[1] == 1.0)
+            assert pushed
             os.write(master, b' ')        # space centres at once, before key_hold_s
-            assert seen(lambda m: all(a == 0.0 for a in m.axes))
-            assert time.monotonic() - t_space < 0.8
+            centred = seen(lambda m: all(a == 0.0 for a in m.axes))
+            assert centred
+            assert _t(centred) - _t(pushed) < hold_s, (_t(pushed), _t(centred))
             os.write(master, b'A')
             assert seen(lambda m: m.axes[0] == 1.0)
             os.close(master)              # the terminal goes away: neutral + WARN, not frozen
             master = None
             assert probe.spin_until(lambda: any('keyboard lost' in w for w in _warnings(diags)),
-                                    5.0), proc.output()
+                                    10.0), proc.output()
             n = len(joys)
-            probe.spin_until(lambda: len(joys) > n + 10, 3.0)
+            probe.spin_until(lambda: len(joys) > n + 10, 10.0)
             assert all(tuple(m.axes) == (0.0,) * 4 for m in joys[n:])
         assert proc.alive(), proc.output()
     finally:
@@ -192,6 +208,22 @@ def test_device_fifo_events_then_unplug(tmp_path, node_logs, ros_env):
             # the periodic status keeps saying WARN while the device is away
             k = len(diags)
             assert probe.spin_until(lambda: len(_warnings(diags[k:])) > 0, 3.0)
+            # re-plug: the device node comes back (a new FIFO at the same path); the node
+            # re-opens it within reconnect_period_s, says so, and the sticks move again
+            os.mkfifo(dev)
+            writer = os.open(dev, os.O_RDWR | os.O_NONBLOCK)
+            k = len(diags)
+            os.write(writer, init + pack_js_event(200, 32767, JS_EVENT_AXIS, 4))
+            want = (0.0, -1.0, 0.0, 0.0)      # right stick y full down: pitch back
+
+            def replugged(m):
+                return all(abs(a - b) < 1e-3 for a, b in zip(m.axes, want))
+            assert probe.spin_until(lambda: any(replugged(m) for m in joys[n:]), 10.0), \
+                proc.output()
+            assert probe.spin_until(lambda: any(
+                'connected' in s.message and s.level == DiagnosticStatus.OK
+                for a in diags[k:] for s in a.status), 10.0), proc.output()
+            assert 'joystick source back' in proc.output()
         assert proc.alive(), proc.output()
     finally:
         if writer is not None:
