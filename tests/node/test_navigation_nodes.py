@@ -20,6 +20,7 @@ Stated tolerances (docs/executive.md):
   min z >= 2.5 m; back within 0.2 m of the pre-flip position within 15 s of sim time of the
   request; |x| excursion <= 3 m, |y| <= 0.5 m;
 - land and failsafe: LANDED with z < 0.05 m;
+- a goal sent during TAKE_OFF is queued and flown once the take-off completes;
 - refusals (flip at 1 m, execute_mission with no plan, invalid goals, requests on the ground)
   answer success=false with a reason and leave the mode unchanged.
 """
@@ -226,182 +227,6 @@ def _takeoff(op: Operator) -> None:
 
 def _segment(op: Operator, label: str, t0: float) -> list:
     return [r for r in op.track if r[0] >= t0 and r[5] == label]
-
-
-def test_goal_mission_land_and_refusals(nav_op):
-    t_wall = time.monotonic()
-    op = nav_op
-    # one graph per module: the operator comes from the fixture
-    # on the ground: only take-off (and failsafe) make sense
-    op.refused('flip', 'not allowed in LANDED')
-    op.refused('execute_mission', 'not allowed in LANDED')
-    op.refused('land', 'not allowed in LANDED')
-    _takeoff(op)
-
-    # refusals in the air leave POSITION:HOLD
-    op.refused('flip', 'safe altitude')
-    op.refused('execute_mission', 'no planned mission')
-    n_refused = len(op.diag_messages('goal_pose refused'))
-    op.goal(math.nan, 0.0, 2.0, 0.0)
-    op.goal(50.0, 0.0, 2.0, 0.0)
-    op.goal(0.0, 0.0, 2.0, 0.0, frame='base_link')
-    op.wait(lambda: len(op.diag_messages('goal_pose refused')) >= n_refused + 3, 20.0,
-            'three goal refusals')
-    msgs = op.diag_messages('goal_pose refused')
-    assert any('NaN' in m for m in msgs) and any('envelope' in m for m in msgs) and \
-        any('frame_id' in m for m in msgs), msgs
-    op.probe.spin_for(0.5)
-    assert op.mode == 'POSITION:HOLD'
-
-    # goal: z first, then xy with yaw held, then yaw
-    t_goal = op.t
-    op.goal(1.0, 1.0, 3.0, math.radians(90.0))
-    op.wait_mode('POSITION:DONE', 120.0)
-    op.wait_sim(2.0, 30.0)
-    x, y, z, yaw = op.pos
-    assert math.hypot(x - 1.0, y - 1.0) < 0.1 and abs(z - 3.0) < 0.1, op.pos
-    assert abs(math.degrees(yaw) - 90.0) < 3.0, math.degrees(yaw)
-    seq = [m for t, m in op.modes if t >= t_goal - 0.1 and m.startswith('POSITION:')]
-    order = [s for s in ('POSITION:HEIGHT', 'POSITION:XY', 'POSITION:YAW',
-                         'POSITION:DONE')]
-    idx = [seq.index(s) for s in order]
-    assert idx == sorted(idx), seq
-    height = _segment(op, 'POSITION:HEIGHT', t_goal)
-    assert height and max(math.hypot(r[1], r[2]) for r in height) < 0.15
-    xy = _segment(op, 'POSITION:XY', t_goal)
-    assert xy and max(abs(r[4]) for r in xy) < math.radians(3.0)
-
-    # a short mission at 3 m: planned before it is flown
-    points = [(3.0, 1.0), (3.0, 3.0), (1.0, 3.0), (1.0, 1.5)]
-    n_plans = len(op.plans)
-    op.mission(points, 3.0)
-    op.wait(lambda: len(op.plans) > n_plans and op.nav_states[-1:] == ['PLANNED'], 20.0,
-            'planned_path and PLANNED')
-    plan = op.plans[-1]
-    assert len(plan.poses) > 10
-    end = plan.poses[-1].pose.position
-    assert math.hypot(end.x - 1.0, end.y - 1.5) < 1e-6
-    t_mission = op.t
-    res = op.call('execute_mission')
-    assert res.success, res.message
-    op.wait(lambda: op.mode == 'TRAJECTORY', 10.0, 'TRAJECTORY')
-    op.wait(lambda: 'DONE' in op.nav_states and op.mode.startswith('POSITION'), 150.0,
-            'mission DONE')
-    flown = [r for r in op.track if r[0] >= t_mission]
-    reach = [min(math.hypot(r[1] - px, r[2] - py) for r in flown) for px, py in points]
-    print(f'mission: waypoint reach {[round(d, 3) for d in reach]} m, '
-          f'{len(plan.poses)} planned poses')
-    assert max(reach) < 0.25, reach
-    assert max(abs(r[3] - 3.0) for r in flown) < 0.2
-    op.refused('execute_mission', 'no planned mission')   # the plan was consumed
-
-    # land
-    res = op.call('land')
-    assert res.success, res.message
-    op.wait_mode('LANDED', 90.0)
-    assert op.pos[2] < 0.05, op.pos
-    op.wait(lambda: not op.angle_enable[-1].data, 5.0, 'layers off after landing')
-    transitions = op.diag_messages('transition ')
-    assert any('LANDING -> LANDED' in m for m in transitions), transitions
-    print(f'goal/mission/land test: {time.monotonic() - t_wall:.0f} s wall, '
-      f'{op.t:.0f} s sim')
-
-
-def test_flip_then_failsafe(nav_op):
-    t_wall = time.monotonic()
-    op = nav_op
-    # one graph per module: it landed after the mission test; take off again
-    op.wait_mode('LANDED', 120.0)
-    _takeoff(op)
-    assert op.probe.wait_for_subscribers(op.pub_joy, 30.0)
-
-    # fly-by-wire: half pitch stick -> v_x = 2 m/s x (0.5 - db) / (1 - db); throttle is
-    # ignored while the sticks move; release -> brake -> hold the position (POSITION:HOLD)
-    res = op.call('set_mode_fly_by_wire')
-    assert res.success, res.message
-    op.wait_mode('FLY_BY_WIRE:HOLD', 10.0)
-    op.joy([0.0, 0.5, 0.0, 0.0], 4.0)
-    assert op.mode == 'FLY_BY_WIRE:ACTIVE', op.mode
-    recent = [r for r in op.track if r[0] >= op.t - 1.0]
-    dt = recent[-1][0] - recent[0][0]
-    vx_w = (recent[-1][1] - recent[0][1]) / dt
-    vy_w = (recent[-1][2] - recent[0][2]) / dt
-    yaw = recent[-1][4]          # held during fly-by-wire: the yaw-aligned frame
-    vx = math.cos(yaw) * vx_w + math.sin(yaw) * vy_w
-    vy = -math.sin(yaw) * vx_w + math.cos(yaw) * vy_w
-    v_expected = 2.0 * (0.5 - 0.05) / 0.95
-    print(f'fly-by-wire: forward {vx:.3f} m/s (expected {v_expected:.3f}), sideways '
-          f'{vy:.3f} m/s (yaw {math.degrees(yaw):.0f} deg)')
-    # MODEL_SPEC 9 / issue 15: within 10 % (the drag feed-forward of docs/navigation.md)
-    assert abs(vx - v_expected) < 0.10 * v_expected and abs(vy) < 0.1, (vx, vy)
-    z_before = op.pos[2]
-    op.joy([0.0, 0.5, 0.0, 1.0], 1.0)       # throttle while moving: ignored
-    assert abs(op.pos[2] - z_before) < 0.1, (z_before, op.pos)
-    op.joy([0.0, 0.0, 0.0, 0.0], 0.5)
-    op.wait_mode('POSITION:HOLD', 30.0)
-    hold = op.pos
-    op.wait_sim(2.0, 30.0)
-    assert math.dist(op.pos[:3], hold[:3]) < 0.15, (hold, op.pos)
-    assert any(m == 'FLY_BY_WIRE:BRAKING' for _, m in op.modes)
-
-    op.goal(0.0, 0.0, 4.2, 0.0)
-    op.wait_mode('POSITION:DONE', 90.0)
-    op.wait_sim(2.0, 30.0)
-    pre = op.pos
-    n_loop = len(op.loop_states)
-    t_req = op.t
-    res = op.call('flip')
-    assert res.success, res.message
-    op.wait(lambda: op.mode.startswith('LOOPING'), 10.0, 'LOOPING')
-    op.wait(lambda: op.mode.startswith('POSITION'), 60.0, 'back in POSITION')
-    # looping/state and mode come from two publishers: DONE may arrive just after the mode
-    op.wait(lambda: 'DONE' in op.loop_states[n_loop:], 10.0, 'looping DONE')
-    states = op.loop_states[n_loop:]
-    for st_ in ('SPIN', 'SPINNING', 'COUNTER_SPIN', 'DONE'):
-        assert st_ in states, states
-    done = op.diag_messages('flip done')
-    assert done, op.diag_messages('flip')
-    t_flip = min(t for t, m in op.modes if t >= t_req and m.startswith('LOOPING'))
-    op.wait_mode('POSITION:DONE', 60.0)
-    t_back = op.t
-    op.wait_sim(2.0, 30.0)
-    x, y, z, _ = op.pos
-    # the oracle is the plant's own state, not the looping node's report: the pitch
-    # rotation integrated from odom's body rate (100 Hz, trapezoid) over the whole flip,
-    # from the request to POSITION:DONE (the vehicle is level at both ends)
-    w = [(t, wy) for t, wy in op.omega_y if t_flip <= t <= t_back]
-    loop_deg = math.degrees(sum(0.5 * (a[1] + b[1]) * (b[0] - a[0])
-                                for a, b in zip(w, w[1:])))
-    flip_track = [r for r in op.track if r[0] >= t_flip and r[0] <= t_back + 2.0]
-    z_min = min(r[3] for r in flip_track)
-    x_exc = max(abs(r[1] - pre[0]) for r in flip_track)
-    y_exc = max(abs(r[2] - pre[1]) for r in flip_track)
-    # recovery: from the request until the vehicle stays within 0.2 m of the pre-flip
-    # position (MODEL_SPEC 9.2: back within 0.2 m in <= 15 s)
-    away = [r[0] for r in op.track if r[0] >= t_flip and math.dist(r[1:4], pre[:3]) > 0.2]
-    recovery_s = (max(away) - t_flip) if away else 0.0
-    reported = float(done[-1].split('rotation ')[1].split(' deg')[0])
-    print(f'flip: loop {loop_deg:.1f} deg from odom (the looping node reports {reported:.0f} '
-          f'deg, its own integral); z min {z_min:.2f} m (pre-flip '
-          f'{pre[2]:.2f}); |x| {x_exc:.2f} m, |y| {y_exc:.2f} m; back within 0.2 m '
-          f'{recovery_s:.1f} s after the request; POSITION:DONE {t_back - t_flip:.1f} s; '
-          f'final error {math.dist((x, y, z), pre[:3]):.3f} m')
-    assert abs(loop_deg - 360.0) <= 20.0, loop_deg
-    assert z_min >= 2.5, z_min
-    assert recovery_s <= 15.0, recovery_s
-    assert x_exc <= 3.0 and y_exc <= 0.5, (x_exc, y_exc)
-    assert math.dist((x, y, z), pre[:3]) < 0.2, (op.pos, pre)
-
-    # failsafe from POSITION: a controlled descent to the ground
-    res = op.call('failsafe')
-    assert res.success, res.message
-    op.wait(lambda: op.mode.startswith('FAILSAFE'), 10.0, 'FAILSAFE')
-    assert op.mode == 'FAILSAFE:DESCENT'
-    op.wait_mode('LANDED', 120.0)
-    assert op.pos[2] < 0.05, op.pos
-    fs = [r for r in op.track if r[5].startswith('FAILSAFE')]
-    assert max(math.hypot(r[1] - x, r[2] - y) for r in fs) < 0.5
-    print(f'flip/failsafe test: {time.monotonic() - t_wall:.0f} s wall, {op.t:.0f} s sim')
 
 
 def test_stale_odom_gives_last_resort_failsafe(node_logs, ros_env):
@@ -633,3 +458,195 @@ def test_looping_node_guards_and_imu_subscription(node_logs, ros_env):
     finally:
         code = loop.stop()
     assert code == 0, loop.output()
+
+
+# -- the full graph: last in the module, so the single-node tests above never share the
+# -- domain with it (the module-scoped graph lives until the end of the module)
+
+def test_goal_mission_land_and_refusals(nav_op):
+    t_wall = time.monotonic()
+    op = nav_op
+    # one graph per module: the operator comes from the fixture
+    # on the ground: only take-off (and failsafe) make sense
+    op.refused('flip', 'not allowed in LANDED')
+    op.refused('execute_mission', 'not allowed in LANDED')
+    op.refused('land', 'not allowed in LANDED')
+    _takeoff(op)
+
+    # refusals in the air leave POSITION:HOLD
+    op.refused('flip', 'safe altitude')
+    op.refused('execute_mission', 'no planned mission')
+    n_refused = len(op.diag_messages('goal_pose refused'))
+    op.goal(math.nan, 0.0, 2.0, 0.0)
+    op.goal(50.0, 0.0, 2.0, 0.0)
+    op.goal(0.0, 0.0, 2.0, 0.0, frame='base_link')
+    op.wait(lambda: len(op.diag_messages('goal_pose refused')) >= n_refused + 3, 20.0,
+            'three goal refusals')
+    msgs = op.diag_messages('goal_pose refused')
+    assert any('NaN' in m for m in msgs) and any('envelope' in m for m in msgs) and \
+        any('frame_id' in m for m in msgs), msgs
+    op.probe.spin_for(0.5)
+    assert op.mode == 'POSITION:HOLD'
+
+    # goal: z first, then xy with yaw held, then yaw
+    t_goal = op.t
+    op.goal(1.0, 1.0, 3.0, math.radians(90.0))
+    op.wait_mode('POSITION:DONE', 120.0)
+    op.wait_sim(2.0, 30.0)
+    x, y, z, yaw = op.pos
+    assert math.hypot(x - 1.0, y - 1.0) < 0.1 and abs(z - 3.0) < 0.1, op.pos
+    assert abs(math.degrees(yaw) - 90.0) < 3.0, math.degrees(yaw)
+    seq = [m for t, m in op.modes if t >= t_goal - 0.1 and m.startswith('POSITION:')]
+    order = [s for s in ('POSITION:HEIGHT', 'POSITION:XY', 'POSITION:YAW',
+                         'POSITION:DONE')]
+    idx = [seq.index(s) for s in order]
+    assert idx == sorted(idx), seq
+    height = _segment(op, 'POSITION:HEIGHT', t_goal)
+    assert height and max(math.hypot(r[1], r[2]) for r in height) < 0.15
+    xy = _segment(op, 'POSITION:XY', t_goal)
+    assert xy and max(abs(r[4]) for r in xy) < math.radians(3.0)
+
+    # a short mission at 3 m: planned before it is flown
+    points = [(3.0, 1.0), (3.0, 3.0), (1.0, 3.0), (1.0, 1.5)]
+    n_plans = len(op.plans)
+    op.mission(points, 3.0)
+    op.wait(lambda: len(op.plans) > n_plans and op.nav_states[-1:] == ['PLANNED'], 20.0,
+            'planned_path and PLANNED')
+    plan = op.plans[-1]
+    assert len(plan.poses) > 10
+    end = plan.poses[-1].pose.position
+    assert math.hypot(end.x - 1.0, end.y - 1.5) < 1e-6
+    t_mission = op.t
+    res = op.call('execute_mission')
+    assert res.success, res.message
+    op.wait(lambda: op.mode == 'TRAJECTORY', 10.0, 'TRAJECTORY')
+    op.wait(lambda: 'DONE' in op.nav_states and op.mode.startswith('POSITION'), 150.0,
+            'mission DONE')
+    flown = [r for r in op.track if r[0] >= t_mission]
+    reach = [min(math.hypot(r[1] - px, r[2] - py) for r in flown) for px, py in points]
+    print(f'mission: waypoint reach {[round(d, 3) for d in reach]} m, '
+          f'{len(plan.poses)} planned poses')
+    assert max(reach) < 0.25, reach
+    assert max(abs(r[3] - 3.0) for r in flown) < 0.2
+    op.refused('execute_mission', 'no planned mission')   # the plan was consumed
+
+    # land
+    res = op.call('land')
+    assert res.success, res.message
+    op.wait_mode('LANDED', 90.0)
+    assert op.pos[2] < 0.05, op.pos
+    op.wait(lambda: not op.angle_enable[-1].data, 5.0, 'layers off after landing')
+    transitions = op.diag_messages('transition ')
+    assert any('LANDING -> LANDED' in m for m in transitions), transitions
+    print(f'goal/mission/land test: {time.monotonic() - t_wall:.0f} s wall, '
+      f'{op.t:.0f} s sim')
+
+
+def test_flip_then_failsafe(nav_op):
+    t_wall = time.monotonic()
+    op = nav_op
+    # one graph per module: it landed after the mission test; take off again
+    op.wait_mode('LANDED', 120.0)
+    # a goal sent during TAKE_OFF is queued (said so on /diagnostics) and sequenced when the
+    # take-off completes, not refused or dropped
+    x0, y0, _, yaw0 = op.pos
+    op.wait(lambda: op.call('takeoff').success or op.probe.spin_until(lambda: False, 1.0), 60.0,
+            'take-off accepted')
+    op.wait(lambda: op.mode == 'TAKE_OFF', 10.0, 'TAKE_OFF')
+    n_queued = len(op.diag_messages('queued until'))
+    op.goal(x0, y0, 2.0, yaw0)
+    op.wait(lambda: len(op.diag_messages('queued until')) > n_queued, 20.0, 'the goal queued')
+    assert op.mode == 'TAKE_OFF', op.mode
+    op.wait_mode('POSITION:DONE', 90.0)
+    x, y, z, _ = op.pos
+    assert abs(z - 2.0) < 0.1 and math.hypot(x - x0, y - y0) < 0.15, (op.pos, x0, y0)
+    assert any(m.startswith('POSITION:HEIGHT') for _, m in op.modes[-6:]), op.modes[-6:]
+    assert op.probe.wait_for_subscribers(op.pub_joy, 30.0)
+
+    # fly-by-wire: half pitch stick -> v_x = 2 m/s x (0.5 - db) / (1 - db); throttle is
+    # ignored while the sticks move; release -> brake -> hold the position (POSITION:HOLD)
+    res = op.call('set_mode_fly_by_wire')
+    assert res.success, res.message
+    op.wait_mode('FLY_BY_WIRE:HOLD', 10.0)
+    op.joy([0.0, 0.5, 0.0, 0.0], 4.0)
+    assert op.mode == 'FLY_BY_WIRE:ACTIVE', op.mode
+    recent = [r for r in op.track if r[0] >= op.t - 1.0]
+    dt = recent[-1][0] - recent[0][0]
+    vx_w = (recent[-1][1] - recent[0][1]) / dt
+    vy_w = (recent[-1][2] - recent[0][2]) / dt
+    yaw = recent[-1][4]          # held during fly-by-wire: the yaw-aligned frame
+    vx = math.cos(yaw) * vx_w + math.sin(yaw) * vy_w
+    vy = -math.sin(yaw) * vx_w + math.cos(yaw) * vy_w
+    v_expected = 2.0 * (0.5 - 0.05) / 0.95
+    print(f'fly-by-wire: forward {vx:.3f} m/s (expected {v_expected:.3f}), sideways '
+          f'{vy:.3f} m/s (yaw {math.degrees(yaw):.0f} deg)')
+    # MODEL_SPEC 9 / issue 15: within 10 % (the drag feed-forward of docs/navigation.md)
+    assert abs(vx - v_expected) < 0.10 * v_expected and abs(vy) < 0.1, (vx, vy)
+    z_before = op.pos[2]
+    op.joy([0.0, 0.5, 0.0, 1.0], 1.0)       # throttle while moving: ignored
+    assert abs(op.pos[2] - z_before) < 0.1, (z_before, op.pos)
+    op.joy([0.0, 0.0, 0.0, 0.0], 0.5)
+    op.wait_mode('POSITION:HOLD', 30.0)
+    hold = op.pos
+    op.wait_sim(2.0, 30.0)
+    assert math.dist(op.pos[:3], hold[:3]) < 0.15, (hold, op.pos)
+    assert any(m == 'FLY_BY_WIRE:BRAKING' for _, m in op.modes)
+
+    op.goal(0.0, 0.0, 4.2, 0.0)
+    op.wait_mode('POSITION:DONE', 90.0)
+    op.wait_sim(2.0, 30.0)
+    pre = op.pos
+    n_loop = len(op.loop_states)
+    t_req = op.t
+    res = op.call('flip')
+    assert res.success, res.message
+    op.wait(lambda: op.mode.startswith('LOOPING'), 10.0, 'LOOPING')
+    op.wait(lambda: op.mode.startswith('POSITION'), 60.0, 'back in POSITION')
+    # looping/state and mode come from two publishers: DONE may arrive just after the mode
+    op.wait(lambda: 'DONE' in op.loop_states[n_loop:], 10.0, 'looping DONE')
+    states = op.loop_states[n_loop:]
+    for st_ in ('SPIN', 'SPINNING', 'COUNTER_SPIN', 'DONE'):
+        assert st_ in states, states
+    done = op.diag_messages('flip done')
+    assert done, op.diag_messages('flip')
+    t_flip = min(t for t, m in op.modes if t >= t_req and m.startswith('LOOPING'))
+    op.wait_mode('POSITION:DONE', 60.0)
+    t_back = op.t
+    op.wait_sim(2.0, 30.0)
+    x, y, z, _ = op.pos
+    # the oracle is the plant's own state, not the looping node's report: the pitch
+    # rotation integrated from odom's body rate (100 Hz, trapezoid) over the whole flip,
+    # from the request to POSITION:DONE (the vehicle is level at both ends)
+    w = [(t, wy) for t, wy in op.omega_y if t_flip <= t <= t_back]
+    loop_deg = math.degrees(sum(0.5 * (a[1] + b[1]) * (b[0] - a[0])
+                                for a, b in zip(w, w[1:])))
+    flip_track = [r for r in op.track if r[0] >= t_flip and r[0] <= t_back + 2.0]
+    z_min = min(r[3] for r in flip_track)
+    x_exc = max(abs(r[1] - pre[0]) for r in flip_track)
+    y_exc = max(abs(r[2] - pre[1]) for r in flip_track)
+    # recovery: from the request until the vehicle stays within 0.2 m of the pre-flip
+    # position (MODEL_SPEC 9.2: back within 0.2 m in <= 15 s)
+    away = [r[0] for r in op.track if r[0] >= t_flip and math.dist(r[1:4], pre[:3]) > 0.2]
+    recovery_s = (max(away) - t_flip) if away else 0.0
+    reported = float(done[-1].split('rotation ')[1].split(' deg')[0])
+    print(f'flip: loop {loop_deg:.1f} deg from odom (the looping node reports {reported:.0f} '
+          f'deg, its own integral); z min {z_min:.2f} m (pre-flip '
+          f'{pre[2]:.2f}); |x| {x_exc:.2f} m, |y| {y_exc:.2f} m; back within 0.2 m '
+          f'{recovery_s:.1f} s after the request; POSITION:DONE {t_back - t_flip:.1f} s; '
+          f'final error {math.dist((x, y, z), pre[:3]):.3f} m')
+    assert abs(loop_deg - 360.0) <= 20.0, loop_deg
+    assert z_min >= 2.5, z_min
+    assert recovery_s <= 15.0, recovery_s
+    assert x_exc <= 3.0 and y_exc <= 0.5, (x_exc, y_exc)
+    assert math.dist((x, y, z), pre[:3]) < 0.2, (op.pos, pre)
+
+    # failsafe from POSITION: a controlled descent to the ground
+    res = op.call('failsafe')
+    assert res.success, res.message
+    op.wait(lambda: op.mode.startswith('FAILSAFE'), 10.0, 'FAILSAFE')
+    assert op.mode == 'FAILSAFE:DESCENT'
+    op.wait_mode('LANDED', 120.0)
+    assert op.pos[2] < 0.05, op.pos
+    fs = [r for r in op.track if r[5].startswith('FAILSAFE')]
+    assert max(math.hypot(r[1] - x, r[2] - y) for r in fs) < 0.5
+    print(f'flip/failsafe test: {time.monotonic() - t_wall:.0f} s wall, {op.t:.0f} s sim')
