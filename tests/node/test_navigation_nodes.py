@@ -386,7 +386,7 @@ def test_navigation_node_plans_refuses_and_is_silent_when_disabled(node_logs, ro
             k = len(att)
             veh.run(0.3)
             assert len(att) == k
-            # fly-by-wire velocity loop: pitch = K_v (v_ref - v), clamped at 8 deg
+            # fly-by-wire velocity loop: pitch = K_v (v_ref - v) + feed-forward, within 8 deg
             mode.publish(String(data='FLY_BY_WIRE:ACTIVE'))
             tw = TwistStamped()
             tw.twist.linear.x = 0.5
@@ -396,7 +396,8 @@ def test_navigation_node_plans_refuses_and_is_silent_when_disabled(node_logs, ro
                 vel.publish(tw)
                 veh.run(0.02)
             _, pitch, _ = euler_from_quat(quat_from_msg(att[-1].quaternion))
-            assert abs(pitch - 0.15 * 0.5) < 1e-6, pitch
+            # K_v e plus the drag feed-forward atan(d v_ref / g) (docs/navigation.md)
+            assert abs(pitch - (0.15 * 0.5 + math.atan(0.1505 * 0.5 / 9.806))) < 1e-6, pitch
             enable.publish(Bool(data=False))
             veh.run(0.2)
             k = len(att)
