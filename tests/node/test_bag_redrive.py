@@ -55,7 +55,9 @@ def test_redrive_recomputes_the_recorded_commands(tmp_path, node_logs, ros_env):
     plant = NodeProcess(node_argv(
         'quad_plant.plant_node', params_files=[CONFIG_DIR / 'plant.yaml'], use_sim_time=False,
         params={'initial.position_m': [0.0, 0.0, 1.0], 'initial.rotors_at_hover': True,
-                'lockstep': True, 'wait_for_first_command': True}),
+                'lockstep': True, 'wait_for_first_command': True,
+                # lockstep as a readiness signal (the angle layer's answer), not a 20 ms deadline
+                'lockstep_timeout_s': 1.0}),
         node_logs / 'plant.log', env=ros_env)
     procs = [_recorder(node_logs, ros_env, 'fly', bag1), plant.start(),
              *_layers(node_logs, ros_env, 'fly')]
