@@ -11,7 +11,11 @@ reference reaches the re-driven layers between the same two odom samples as in f
 ticks later as its receive time at the recorder would place it; and it waits after each odom
 until the height and position layers have answered it (``lockstep_on``), so a stalled process on
 a loaded machine cannot hand the layers a backlog whose callbacks run out of order (seen before:
-the replayer 0.4 s late at the start, CHANGE entered 16 ticks late, 0.49 N of integrator offset). Asserted over the whole flight,
+the replayer 0.4 s late at the start, CHANGE entered 16 ticks late, 0.49 N of integrator offset);
+and it skips the odom samples the flown layers never answered (``skip_unanswered``: a depth-10
+subscription may drop samples under load, and the flown integrator never saw those). One run
+under load still showed a constant 0.13 N offset before that option existed; whether a skipped
+sample caused it was not pinned down (the runs since agree to 0.0 mN). Asserted over the whole flight,
 CHANGE included: median and 95th percentile of the difference < 1 mN (measured: 0.0 mN at
 every one of 552 pairs; a layer that outputs the hover feed-forward, is fed
 the wrong state, or gets the reference late would be off by tenths of a newton), and most
@@ -85,7 +89,9 @@ def test_redrive_recomputes_the_recorded_commands(tmp_path, node_logs, ros_env):
                                              # each odom waits for the layers' answers to it
                                              'lockstep_on': 'odom',
                                              'lockstep_answers': ['thrust_cmd',
-                                                                  'attitude_cmd']}),
+                                                                  'attitude_cmd'],
+                                             # ... and only the odom the flown layers answered
+                                             'skip_unanswered': True}),
                            node_logs / 'replayer.log', env=ros_env)
     procs = [_recorder(node_logs, ros_env, 'redrive', bag2), *_layers(node_logs, ros_env, 'rd')]
     try:
@@ -99,6 +105,7 @@ def test_redrive_recomputes_the_recorded_commands(tmp_path, node_logs, ros_env):
         codes = _stop(procs)
     assert replayer.proc.returncode == 0, replayer.output()
     assert 'lockstep on /quad/odom' in replayer.output(), replayer.output()
+    print([ln for ln in replayer.output().splitlines() if 'lockstep on' in ln][-1])
     assert codes[0] == 0, procs[0].output()
 
     flown, redriven = load_flight(bag1), load_flight(bag2)

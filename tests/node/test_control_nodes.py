@@ -38,9 +38,7 @@ def graph(node_logs, ros_env):
     def start(plant=True, enabled=True, **plant_params):
         if plant:
             pp = {'initial.position_m': [0.0, 0.0, 1.0], 'initial.rotors_at_hover': True,
-                  'lockstep': True, 'wait_for_first_command': True, 'real_time_factor': 1.0,
-                  # lockstep as a readiness signal (the angle layer's answer), not 20 ms of wall
-                  'lockstep_timeout_s': 1.0}
+                  'lockstep': True, 'wait_for_first_command': True, 'real_time_factor': 1.0}
             pp.update(plant_params)
             procs.append(_start('plant', 'quad_plant.plant_node', node_logs, ros_env,
                                 ['plant.yaml'], **pp))

@@ -200,6 +200,20 @@ class ReplayPlan:
             s_ns, _, topic, d = heapq.heappop(heap)
             yield s_ns, topic, d
 
+    def recorded_stamps(self, patterns: Sequence[str]) -> dict[str, set[int]]:
+        """Header stamps [ns] of every bag topic matching one of ``patterns`` (replayed or not),
+        e.g. the commands the recorded layers answered with (a re-drive skips the state samples
+        they never answered, see replayer ``skip_unanswered``)."""
+        conns = [c for c in self._reader.connections
+                 if any(matches(c.topic, p) for p in patterns if p) and has_header(c.msgtype)]
+        out: dict[str, set[int]] = {c.topic: set() for c in conns}
+        for conn, _t, data in self._reader.messages(connections=conns):
+            try:
+                out[conn.topic].add(header_stamp_ns(data))
+            except ValueError:
+                continue
+        return out
+
     def close(self) -> None:
         try:
             self._reader.close()

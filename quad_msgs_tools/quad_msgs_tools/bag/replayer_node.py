@@ -38,6 +38,10 @@ Parameters:
     lockstep_answers (str[], []): the answer topics (e.g. thrust_cmd, attitude_cmd).
     lockstep_timeout_s (float, 0.5): the bounded wait per message [s, wall]; the misses are
         counted in the final report.
+    skip_unanswered (bool, False): with ``lockstep_on``, do not replay a ``lockstep_on``
+        message that the recorded layers did not answer on every ``lockstep_answers`` topic (a
+        sample their depth-10 subscription skipped in flight): the re-driven layers then consume
+        exactly the state samples the recorded ones did.
     publish_clock (bool, True): drive /clock from the bag timeline.
     clock_rate_hz (float, 100.0): /clock publication rate (wall clock).
     wait_for_subscribers_s (float, 5.0): before starting, wait (at most this long) until every
@@ -95,6 +99,8 @@ PARAMS = (
           read_only=True),
     Param('lockstep_timeout_s', 0.5, 'bounded wait for the answers [s, wall]', min=0.001,
           max=60.0, read_only=True),
+    Param('skip_unanswered', False, 'skip lockstep_on samples the recorded layers never '
+          'answered', read_only=True),
     Param('publish_clock', True, 'drive /clock from the bag timeline', read_only=True),
     Param('clock_rate_hz', 100.0, '/clock publication rate (wall clock)', min=1.0, max=10000.0,
           read_only=True),
@@ -172,6 +178,8 @@ class ReplayerNode(Node):
     def _setup_lockstep(self) -> None:
         from quad_msgs_tools.bag.replay import has_header
         self.lock_topic = None
+        self._recorded = None
+        self.skipped = 0
         self.lock_misses = 0
         self.lock_waits = 0
         self._answers: dict[str, set[int]] = {}
@@ -187,6 +195,14 @@ class ReplayerNode(Node):
         if not answers:
             raise ConfigError("parameter 'lockstep_answers': lockstep_on needs answer topics")
         self.lock_topic = hits[0]
+        self._recorded: dict[str, set[int]] | None = None
+        self.skipped = 0
+        if self.p['skip_unanswered']:
+            rec = self.plan.recorded_stamps(answers)
+            if len(rec) != len(answers):
+                raise ConfigError(f"parameter 'skip_unanswered': the bag has no recorded "
+                                  f'{sorted(set(answers))} to check against ({sorted(rec)})')
+            self._recorded = rec
         for a in answers:
             name = self.resolve_topic_name(a)
             if name in self.pubs:
@@ -257,6 +273,12 @@ class ReplayerNode(Node):
                 pub = self.pubs.get(topic)
                 if pub is None:
                     continue
+                if topic == self.lock_topic and self._recorded is not None:
+                    from quad_msgs_tools.bag.replay import header_stamp_ns
+                    stamp = header_stamp_ns(data)
+                    if not all(stamp in got for got in self._recorded.values()):
+                        self.skipped += 1
+                        continue
                 due = wall0 + (t_ns - t0) * 1e-9 / rate
                 while True:
                     now = time.monotonic()
@@ -302,7 +324,8 @@ class ReplayerNode(Node):
                     f'p99 {pct[99]:.3f} ms, max {late[-1] * 1e3:.3f} ms')
             if self.lock_topic is not None:
                 text += (f'; lockstep on {self.lock_topic}: {self.lock_waits} waits, '
-                         f'{self.lock_misses} timed out')
+                         f'{self.lock_misses} timed out, {self.skipped} unanswered in the '
+                         f'recording skipped')
             level = OK if late[-1] < 0.05 else WARN
         else:
             text, level = 'published 0 messages', WARN
