@@ -52,10 +52,10 @@ FAULTS = (
           ('tests/unit/quad_navigation/test_executive.py',)),
     Fault('extra_unguarded_row', 'executive: an unguarded TRAJECTORY + FLIP -> LOOPING row',
           'quad_navigation/quad_navigation/core/executive.py',
-          "        Transition('loop_done', m.LOOPING,",
-          "        Transition('flip_in_mission', m.TRAJECTORY, e.FLIP, _always, m.LOOPING,\n"
-          "                   'start_flip_store_position'),\n"
-          "        Transition('loop_done', m.LOOPING,",
+          'TRANSITIONS: Tuple[Transition, ...] = _rows()',
+          'TRANSITIONS: Tuple[Transition, ...] = _rows() + (__import__("dataclasses").replace(\n'
+          '    next(r for r in _rows() if r.name == "flip"), name="flip_in_mission",\n'
+          '    source=Mode.TRAJECTORY, guard=_always),)',
           ('tests/unit/quad_navigation/test_executive.py',)),
     Fault('mixer_sign', 'mixer: the roll signs of the four rotors flipped',
           'quad_control/quad_control/core/mixer.py',

@@ -81,9 +81,11 @@ def test_guarded_rows_are_the_spec_ones(key):
 
 def test_an_extra_unguarded_row_is_caught():
     # the fault this file once let through: an unguarded TRAJECTORY + FLIP -> LOOPING row
-    from quad_navigation.core.executive import Transition
-    bad = TRANSITIONS + (Transition('flip_from_mission', Mode.TRAJECTORY, Event.FLIP,
-                                    lambda ctx: (True, ''), Mode.LOOPING, 'start_flip'),)
+    import dataclasses
+    flip = next(r for r in TRANSITIONS if (r.source, r.event) == (Mode.POSITION, Event.FLIP))
+    bad = TRANSITIONS + (dataclasses.replace(flip, name='flip_from_mission',
+                                             source=Mode.TRAJECTORY,
+                                             guard=lambda ctx: (True, '')),)
     assert automaton_of(bad) != SPEC_AUTOMATON
     assert (Mode.TRAJECTORY, Event.FLIP) in INVALID
     # and the invalid-pair check below would refuse it on that table
