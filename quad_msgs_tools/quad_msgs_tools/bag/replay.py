@@ -200,6 +200,10 @@ class ReplayPlan:
             s_ns, _, topic, d = heapq.heappop(heap)
             yield s_ns, topic, d
 
+    def topic_types(self) -> dict[str, str]:
+        """Every bag topic (replayed or not) and its message type."""
+        return {c.topic: c.msgtype for c in self._reader.connections}
+
     def recorded_stamps(self, patterns: Sequence[str]) -> dict[str, set[int]]:
         """Header stamps [ns] of every bag topic matching one of ``patterns`` (replayed or not),
         e.g. the commands the recorded layers answered with (a re-drive skips the state samples

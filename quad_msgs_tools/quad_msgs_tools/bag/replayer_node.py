@@ -177,8 +177,8 @@ class ReplayerNode(Node):
 
     def _setup_lockstep(self) -> None:
         from quad_msgs_tools.bag.replay import has_header
-        self.lock_topic = None
-        self._recorded = None
+        self.lock_topic: str | None = None
+        self._recorded: dict[str, set[int]] | None = None
         self.skipped = 0
         self.lock_misses = 0
         self.lock_waits = 0
@@ -195,34 +195,25 @@ class ReplayerNode(Node):
         if not answers:
             raise ConfigError("parameter 'lockstep_answers': lockstep_on needs answer topics")
         self.lock_topic = hits[0]
-        self._recorded: dict[str, set[int]] | None = None
-        self.skipped = 0
         if self.p['skip_unanswered']:
             rec = self.plan.recorded_stamps(answers)
             if len(rec) != len(answers):
                 raise ConfigError(f"parameter 'skip_unanswered': the bag has no recorded "
                                   f'{sorted(set(answers))} to check against ({sorted(rec)})')
             self._recorded = rec
+        in_bag = self.plan.topic_types()
         for a in answers:
             name = self.resolve_topic_name(a)
             if name in self.pubs:
                 raise ConfigError(f"parameter 'lockstep_answers': {name} is replayed itself")
+            msgtype = next((t for topic, t in in_bag.items() if matches(topic, a)), None)
+            if msgtype is None or not has_header(msgtype):
+                raise ConfigError(f"parameter 'lockstep_answers': {a!r} is not a recorded "
+                                  'topic with a header (its type comes from the bag)')
             self._answers[name] = set()
             self.create_subscription(
-                _import_type(self._answer_type(a)), name,
+                _import_type(msgtype), name,
                 lambda data, n=name: self._on_answer(n, data), Q.COMMAND, raw=True)
-
-    def _answer_type(self, topic: str) -> str:
-        from quad_msgs_tools import topics as T
-        types = {T.THRUST_CMD: 'geometry_msgs/msg/WrenchStamped',
-                 T.ATTITUDE_CMD: 'geometry_msgs/msg/QuaternionStamped',
-                 T.MOTOR_CMD: 'sensor_msgs/msg/JointState'}
-        rel = topic.lstrip('/').split('/')[-1]
-        for k, v in types.items():
-            if k.split('/')[-1] == rel:
-                return v
-        raise ConfigError(f"parameter 'lockstep_answers': {topic} is not a command topic "
-                          f'({sorted(types)})')
 
     def _on_answer(self, topic: str, data: bytes) -> None:
         from quad_msgs_tools.bag.replay import header_stamp_ns
