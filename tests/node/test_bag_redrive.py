@@ -9,7 +9,7 @@ header stamp (= the odom stamp it was computed from), must be the recorded one: 
 plays the state and the reference at their senders' header stamps (replay.py, ``order``), so the
 reference reaches the re-driven layers between the same two odom samples as in flight, not a few
 ticks later as its receive time at the recorder would place it; and it waits after each odom
-until the height and position layers have answered it (``lockstep_on``), so a stalled process on
+until the height layer has answered it (``lockstep_on``), so a stalled process on
 a loaded machine cannot hand the layers a backlog whose callbacks run out of order (seen before:
 the replayer 0.4 s late at the start, CHANGE entered 16 ticks late, 0.49 N of integrator offset);
 and it skips the odom samples the flown layers never answered (``skip_unanswered``: a depth-10
@@ -88,9 +88,10 @@ def test_redrive_recomputes_the_recorded_commands(tmp_path, node_logs, ros_env):
                                              'min_subscribers': 3,
                                              # each odom waits for the layers' answers to it
                                              'lockstep_on': 'odom',
-                                             'lockstep_answers': ['thrust_cmd',
-                                                                  'attitude_cmd'],
-                                             # ... and only the odom the flown layers answered
+                                             # (the height layer: its thrust is what
+                                             # is compared; each layer skips its own samples)
+                                             'lockstep_answers': ['thrust_cmd'],
+                                             # ... and only the odom the flown one answered
                                              'skip_unanswered': True}),
                            node_logs / 'replayer.log', env=ros_env)
     procs = [_recorder(node_logs, ros_env, 'redrive', bag2), *_layers(node_logs, ros_env, 'rd')]
@@ -119,6 +120,7 @@ def test_redrive_recomputes_the_recorded_commands(tmp_path, node_logs, ros_env):
     ok = (idx < len(t1)) & (np.abs(t1[np.minimum(idx, len(t1) - 1)] - t2) < 1e-5)
     assert ok.sum() > 200 and ok.sum() > 0.5 * len(t1), (ok.sum(), len(t1), len(t2))
     diff = np.abs(f1[idx[ok]] - f2[ok])
+    print(f'{len(t1)} flown and {len(t2)} re-driven thrust commands recorded')
     print(f're-drive thrust difference over {len(diff)} pairs: median {np.median(diff) * 1e3:.3f} '
           f'mN, p95 {np.percentile(diff, 95) * 1e3:.3f} mN, max {diff.max() * 1e3:.1f} mN')
     # the whole flight, the climb (CHANGE) included

@@ -69,7 +69,10 @@ def _batch_reference():
 
 
 def test_graph_reaches_reference_and_matches_batch(graph):
-    procs = graph()
+    # lockstep as a readiness signal: the plant waits up to 1 s (not 20 ms) for the angle
+    # layer's answer to each imu frame, so a loaded machine slows the run instead of letting
+    # the plant fly on stale commands (the comparison with the batch runner assumes lockstep)
+    procs = graph(lockstep_timeout_s=1.0)
     with RosProbe('control_probe') as probe:
         odom = probe.collect(Odometry, '/quad/odom', qos.SENSOR)
         states = probe.collect(String, '/quad/height/state', qos.LATCHED)
