@@ -1,7 +1,10 @@
 """Re-drive: a recorded flight replayed into fresh control nodes makes them recompute its commands.
 
 Phase 1 flies plant_sim + the three control layers on a position request (a 0.4 m climb: the
-height automaton goes through CHANGE, SETTLE and HOVER) and records it. Phase 2 starts fresh
+height automaton goes through CHANGE, SETTLE and HOVER) and records it; the layers start
+disabled and are enabled once the recorder records every topic, so the bag holds the flight
+from t = 0 (the plant holds time until the first motor command) and the re-drive replays the
+same enables. Phase 2 starts fresh
 control layers and the replayer with ``redrive:=true`` (state and references only, /clock from
 the bag) and records what the layers publish. The height layer is a deterministic function of
 the odom stream and the reference, so its recomputed thrust_cmd, paired with the recorded one by
@@ -27,6 +30,7 @@ import signal
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
+from std_msgs.msg import Bool
 
 from quad_msgs_tools import qos
 from quad_msgs_tools.bag.analyze import load_flight
@@ -36,17 +40,26 @@ from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, RosProbe, node_argv
 FLY_S = 6.0
 
 
+LAYERS = ('angle', 'height', 'position')
+#: what the recorder must be recording before sim time starts (the layers start disabled and
+#: are enabled by the test, so the whole flight from t = 0 is in the bag, and the re-drive
+#: replays the same enables at the same time)
+RECORDED = ('/quad/odom', '/quad/imu', '/quad/thrust_cmd', '/quad/attitude_cmd',
+            '/quad/motor_cmd', '/quad/position_ref', '/quad/angle/enable',
+            '/quad/height/enable', '/quad/position/enable')
+
+
 def _layers(node_logs, ros_env, tag):
     return [NodeProcess(node_argv(f'quad_control.{layer}_node',
                                   params_files=[CONFIG_DIR / 'control.yaml'],
-                                  params={'enabled_at_start': True}),
+                                  params={'enabled_at_start': False}),
                         node_logs / f'{tag}_{layer}.log', env=ros_env).start()
-            for layer in ('angle', 'height', 'position')]
+            for layer in LAYERS]
 
 
 def _recorder(node_logs, ros_env, tag, bag):
     return NodeProcess(node_argv('quad_msgs_tools.bag.recorder_node',
-                                 params={'bag_path': str(bag)}),
+                                 params={'bag_path': str(bag), 'discovery_period_s': 0.2}),
                        node_logs / f'{tag}_recorder.log', env=ros_env).start()
 
 
@@ -69,9 +82,19 @@ def test_redrive_recomputes_the_recorded_commands(tmp_path, node_logs, ros_env):
         with RosProbe('redrive_fly') as probe:
             odom = probe.collect(Odometry, '/quad/odom', qos.SENSOR)
             pub = probe.node.create_publisher(PoseStamped, '/quad/position_ref', qos.COMMAND)
+            enables = [probe.node.create_publisher(Bool, f'/quad/{layer}/enable', qos.LATCHED)
+                       for layer in LAYERS]
             # both outer layers and the recorder listen to position_ref
             assert probe.wait_for_subscribers(pub, 90.0, count=3), [p.output() for p in procs]
-            assert probe.spin_until(lambda: len(odom) > 20, 60.0)
+            # the plant holds t = 0 (no motor command yet): once the recorder records every
+            # topic, enable the layers; their first motor command starts sim time
+            rec = procs[0]
+            assert probe.spin_until(lambda: all(f'recording {t} [' in rec.output()
+                                                for t in RECORDED), 90.0), rec.output()
+            for e in enables:
+                e.publish(Bool(data=True))
+            assert probe.spin_until(
+                lambda: odom and stamp_to_ns(odom[-1].header.stamp) > 300_000_000, 60.0)
             t0 = stamp_to_ns(odom[-1].header.stamp) * 1e-9
             pub.publish(pose_msg(odom[-1].header.stamp, 'world', 0.5, 0.3, 1.4, 0.0))
             assert probe.spin_until(
@@ -98,8 +121,9 @@ def test_redrive_recomputes_the_recorded_commands(tmp_path, node_logs, ros_env):
     try:
         # the replayer's subscriber wait is satisfied by the recorder alone: start it only once
         # every layer has said it is ready
-        assert wait_until(lambda: all('layer ready' in p.output() for p in procs[1:]), 120.0), \
-            [p.output() for p in procs]
+        # ('layer ready' here; a managed layer logs 'active' once configured and activated)
+        assert wait_until(lambda: all('layer ready' in p.output() or ': active' in p.output()
+                                      for p in procs[1:]), 120.0), [p.output() for p in procs]
         procs.append(replayer.start())
         replayer.proc.wait(timeout=180)
     finally:

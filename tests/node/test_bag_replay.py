@@ -3,13 +3,12 @@ timeline, the re-drive preset (no command topics), loop, exit 0 at the end.
 
 Timing is checked with what a loaded machine cannot break (the wall-clock jitter figures are
 the benchmark's: benchmarks/bench_replay.py, docs/benchmarks.md). The replayer's schedule is
-absolute (message k is due at start + (t_k - t_0) / rate), so with o_k = receive_k - (t_k - t_0)
-/ rate and o_ref the smallest o of the first ten messages:
-- no message is early: min(o_k) - o_ref >= -50 ms (a rate 5 % too fast over the bag would
-  already be 70 ms early at the end);
-- the replay keeps up: the smallest o_k - o_ref over the last third of the bag is <= 50 ms (a
-  stalled replayer bursts to catch up, so some late message is on time again; a rate that is
-  too slow is late on every one of them).
+absolute (message k is due at start + (t_k - t_0) / rate), so o_k = receive_k - (t_k - t_0) /
+rate is the start plus message k's delay (>= 0). Load delays some messages (even the first few:
+seen 50-250 ms late at the start), but the best-delivered message of the first third and of the
+last third of the bag are on time, so their o agree: |min o (last third) - min o (first third)|
+<= 50 ms. A rate 5 % off would move the last third by 50 ms (rate 2, 1.5 s of replay) the other
+way; a stalled replayer catches up (bursts), so some message of each third is on time again.
 """
 import signal
 import time
@@ -51,16 +50,14 @@ def _bag(path):
 
 
 def _check_schedule(times_ns, received_s, rate: float) -> None:
-    """The load-proof timing checks of the module docstring."""
+    """The load-proof timing check of the module docstring."""
     sched = (np.array(times_ns) - times_ns[0]) * 1e-9 / rate
     o = np.asarray(received_s) - sched
-    o_ref = o[:10].min()
-    tail = o[2 * len(o) // 3:]
-    print(f'replay at rate {rate:g}: earliest {(o.min() - o_ref) * 1e3:+.1f} ms, best of the '
-          f'last third {(tail.min() - o_ref) * 1e3:+.1f} ms, worst {(o.max() - o_ref) * 1e3:+.1f} '
-          f'ms (vs the best of the first ten)')
-    assert o.min() - o_ref >= -0.05, o.min() - o_ref
-    assert tail.min() - o_ref <= 0.05, tail.min() - o_ref
+    third = len(o) // 3
+    first, last = o[:third].min(), o[-third:].min()
+    print(f'replay at rate {rate:g}: on-time envelope moved {(last - first) * 1e3:+.1f} ms from '
+          f'the first to the last third; worst delay {(o.max() - min(first, last)) * 1e3:.1f} ms')
+    assert abs(last - first) <= 0.05, (first, last)
 
 
 def test_replay_timing_clock_and_redrive(probe, node_logs, ros_env, tmp_path):

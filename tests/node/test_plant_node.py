@@ -101,9 +101,10 @@ def test_rates_sim_time_and_hover(probe, node_logs, ros_env):
                            ('clock', 200.0)):
             n = last[f'{stream}_published'] - first[f'{stream}_published']
             assert n == pytest.approx(hz * sim, abs=1.0), (stream, n, sim)
-        # every odom received is on the 10 ms grid of sim time, in order
+        # every odom received is on the 10 ms grid of sim time, in order (t = 0 repeats while
+        # the plant holds time for the first command)
         stamps = np.array([stamp_to_ns(m.header.stamp) for m in odom])
-        assert np.all(stamps % 10_000_000 == 0) and np.all(np.diff(stamps) > 0)
+        assert np.all(stamps % 10_000_000 == 0) and np.all(np.diff(stamps[stamps > 0]) > 0)
         # trim voltages from the hover trim hold the altitude in open loop for a few seconds
         assert abs(odom[-1].pose.pose.position.z - 2.0) < 0.1, odom[-1].pose.pose.position.z
         assert plant.alive()
