@@ -41,16 +41,16 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def _short_graph(tmp_path: Path, scenario: Path, rtf: float = 3.0) -> Path:
+def _short_graph(tmp_path: Path, scenario: Path, rtf: float = 3.0,
+                 lockstep_timeout_s: float | None = None) -> Path:
     spec = yaml.safe_load(GRAPH.read_text())
     for n in spec['nodes']:
         if n['name'] == 'scenario':
             n['args'] = ['--file', str(scenario)]
         if n['name'] == 'plant_sim':
             n.setdefault('set', {})['real_time_factor'] = rtf
-            # lockstep as a readiness signal, not a 20 ms wall deadline: on a loaded machine
-            # the plant waits for the angle layer's answer instead of flying on without it
-            n['set']['lockstep_timeout_s'] = 1.0
+            if lockstep_timeout_s is not None:
+                n['set']['lockstep_timeout_s'] = lockstep_timeout_s
     out = tmp_path / 'graph.yaml'
     out.write_text(yaml.safe_dump(spec))
     return out
@@ -75,7 +75,10 @@ def short_scenario(tmp_path) -> Path:
 
 def test_fly_script_records_and_scores_a_short_scenario(tmp_path, short_scenario, ros_env):
     run_dir = tmp_path / 'run'
-    graph = _short_graph(tmp_path, short_scenario)
+    # lockstep as a readiness signal, not a 20 ms wall deadline: on a loaded machine the plant
+    # waits for the angle layer's answer instead of flying on without it (costs wall time under
+    # load: the other graph tests keep the default)
+    graph = _short_graph(tmp_path, short_scenario, lockstep_timeout_s=1.0)
     res = subprocess.run(['bash', str(FLY), '--graph', str(graph), '--run-dir', str(run_dir)],
                          capture_output=True, text=True, env=ros_env, timeout=600)
     out = res.stdout + res.stderr
