@@ -12,7 +12,8 @@ executive) POSITION:HOLD at the current pose (ExecutiveController.resume), then 
 every enable. ``takeoff`` is refused until the ``takeoff_nodes`` are active (their lifecycle
 state, from transition events and a 1 Hz wall-clock get_state poll), naming the missing one.
 
-Supervision (quad_navigation.core.supervision, docs/executive.md "Faults"): the output streams
+Supervision (quad_navigation.supervisor, the ROS side; quad_navigation.core.supervision, the law;
+docs/executive.md "Faults"): the output streams
 of the flight nodes (odom, motor_cmd by its sender, thrust_cmd, attitude_cmd by the layer the
 mode enables; the executive's own commands are not counted) are watched while the mode expects
 them, on sim and wall time (StreamMonitor, checked every tick and every 20 ms of wall time);
@@ -69,31 +70,26 @@ Parameters (ros2_ws/config/navigation.yaml)
     supervision.enabled, supervision.<plant|angle|height|position|navigation|looping> (the
     graph's node names; '' = not supervised), supervision.plant_wall_timeout_s
 """
-from collections import deque
 import math
-import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, QuaternionStamped, TwistStamped, WrenchStamped
-from lifecycle_msgs.msg import TransitionEvent
-from lifecycle_msgs.srv import GetState
 from nav_msgs.msg import Odometry, Path
-from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
-from sensor_msgs.msg import JointState, Joy
+from sensor_msgs.msg import Joy
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
 from quad_msgs_tools import qos, topics
-from quad_msgs_tools.convert import parse_pose, pose_msg, stamp_to_ns
-from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE, STATE_LABELS
+from quad_msgs_tools.convert import parse_pose, pose_msg
+from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
 from quad_msgs_tools.node_utils import check_envelope, Param, run_node
 from quad_navigation.core.executive import Event, LAYERS, PositionRequest
 from quad_navigation.core.executive_controller import (ExecutiveConfig, ExecutiveController,
                                                        VehicleSample)
 from quad_navigation.core.fly_by_wire import apply_deadband, FlyByWireConfig, StickInput
-from quad_navigation.core.supervision import expected_streams, StreamMonitor, Supervised
+from quad_navigation.core.supervision import Supervised
 from quad_navigation.node_common import attitude_cmd_msg, Freshness, parse_odom
+from quad_navigation.supervisor import NodeSupervisor
 
 _LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
            'ERROR': DiagnosticStatus.ERROR}
@@ -173,13 +169,9 @@ _PARAMS = [
           max=60.0),
 ]
 
-#: a lifecycle get_state left unanswered this long (wall) makes the node unresponsive [s]
-UNRESPONSIVE_S = 2.0
 #: every enable is published again this often (sim) [s]: a layer that missed one, or was told
 #: otherwise by a stray publisher, gets the executive's word again (issue 10)
 ENABLE_REASSERT_S = 0.2
-#: motor_cmd senders that are the looping node (header.frame_id; quad_msgs_tools.convert)
-_LOOPING_SENDERS = ('looping',)
 
 
 class ExecutiveNode(ManagedNode):
@@ -248,28 +240,21 @@ class ExecutiveNode(ManagedNode):
         for name, fn in services.items():
             self.service(Trigger, name, self._trigger(name, fn), inactive=self._inactive)
         self.timer(1.0 / c['rate_hz'], self._tick)
-        # lifecycle states of the layers take-off needs and of the supervised nodes:
-        # transition events + a 1 Hz wall-clock poll of get_state (sim time may be held at 0
-        # while the graph comes up, and stops with a dead simulator)
-        self.supervised = {node: c[f'supervision.{node.value}'] for node in Supervised} \
+        # lifecycle states of the layers take-off needs and of the supervised nodes, and the
+        # supervised streams (quad_navigation.supervisor)
+        supervised = {node: c[f'supervision.{node.value}'] for node in Supervised} \
             if c['supervision.enabled'] else {}
-        self.supervised = {k: v for k, v in self.supervised.items() if v}
-        watched = list(dict.fromkeys(list(c['takeoff_nodes']) + list(self.supervised.values())))
-        self.node_states: dict[str, str] = {n: 'unknown' for n in watched}
-        self._state_pending: dict[str, float] = {}   # node -> wall time of the open request
-        self._state_clients = {n: self.client(GetState, f'{n}/get_state') for n in watched}
-        for n in watched:
-            self.sub(TransitionEvent, f'{n}/transition_event',
-                     lambda m, n=n: self._on_node_state(n, STATE_LABELS.get(
-                         m.goal_state.id, m.goal_state.label), time.monotonic()), 10)
-        self.timer(1.0, self._poll_node_states, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self._configure_supervision()
+        supervised = {k: v for k, v in supervised.items() if v}
+        self.supervisor = NodeSupervisor(
+            self, supervised, list(c['takeoff_nodes']) + list(supervised.values()),
+            c['supervision.plant_wall_timeout_s'], self._node_lost, self._node_back,
+            lambda n: n in self.ctl.lost, lambda: self.active and self.started)
 
     def activate(self) -> None:
         self.enables = {name: None for name in LAYERS}   # publish every enable again
         self.label = ''
         self.started = False
-        self._poll_node_states()
+        self.supervisor.poll()
         self.diag.report(DiagnosticStatus.OK, 'active: waiting for the first odom sample to '
                          'start (LANDED on the ground, else POSITION:HOLD)', name='start')
         self.get_logger().info('executive active: waiting for odom to start')
@@ -324,14 +309,14 @@ class ExecutiveNode(ManagedNode):
                 tw.twist.linear.x, tw.twist.linear.y, tw.twist.angular.z = e.value
                 self.pub_vel.publish(tw)
             elif e.kind == 'attitude_cmd':
-                self.own_cmds.append((topics.ATTITUDE_CMD, stamp_to_ns(stamp)))
+                self.supervisor.sent(topics.ATTITUDE_CMD, stamp)
                 self.pub_att.publish(attitude_cmd_msg(stamp, *e.value))
             elif e.kind == 'thrust_cmd':
                 w = WrenchStamped()
                 w.header.stamp = stamp
                 w.header.frame_id = topics.BODY_FRAME
                 w.wrench.force.z = float(e.value)
-                self.own_cmds.append((topics.THRUST_CMD, stamp_to_ns(stamp)))
+                self.supervisor.sent(topics.THRUST_CMD, stamp)
                 self.pub_thrust.publish(w)
             elif e.kind == 'diag':
                 level, name, message, values = e.value
@@ -356,175 +341,27 @@ class ExecutiveNode(ManagedNode):
             self.label = label
             self.pub_mode.publish(String(data=label))
             self.get_logger().info(f'mode {label}')
-        if self.supervised:
-            self.monitor.expect(expected_streams(self.ctl.enables(), label), self.now_s(),
-                                time.monotonic())
+        self.supervisor.expect(self.ctl.enables(), label)
 
     def _publish_ref(self, ref) -> None:
         self.pub_ref.publish(pose_msg(self.get_clock().now().to_msg(), topics.WORLD_FRAME, *ref))
         self.ref_pub_s = self.now_s()
 
     def _missing_layers(self) -> list[str]:
-        return [f'{n} ({self.node_states.get(n, "unknown")})' for n in self.cfg['takeoff_nodes']
-                if self.node_states.get(n) != 'active']
+        states = self.supervisor.node_states
+        return [f'{n} ({states.get(n, "unknown")})' for n in self.cfg['takeoff_nodes']
+                if states.get(n) != 'active']
 
-    # --- lifecycle states of the nodes the executive needs ---------------------------------
-    def _on_node_state(self, node: str, label: str, asked_wall: float) -> None:
-        """A node's lifecycle state (a transition event, or a get_state answer to a request
-        sent at ``asked_wall``): a lost node that is active again (asked after the loss) is
-        back."""
-        self.node_states[node] = label
-        if label != 'active' or not self.started:
-            return
-        for sup, name in self.supervised.items():
-            # a lost layer is disabled, so only its lifecycle can say it is back; the plant's
-            # odom is always expected: it is back when odom flows (a stream sample)
-            if sup is Supervised.PLANT:
-                continue
-            if name == node and sup in self.ctl.lost and asked_wall > self.lost_wall.get(sup, 0):
-                self._node_back(sup, f'{node} is active again (lifecycle)')
-
-    def _poll_node_states(self) -> None:
-        """Ask every watched node for its lifecycle state (answers update node_states). A
-        node that leaves a request unanswered for ``UNRESPONSIVE_S`` (dead, frozen) is
-        unresponsive: a supervised node whose stream is not in use now (the stream monitor
-        decides for the others) is then lost for the fault table (a report, in most modes)."""
-        now = time.monotonic()
-        for n, cli in self._state_clients.items():
-            if n in self._state_pending:
-                if now - self._state_pending[n] > UNRESPONSIVE_S and \
-                        self.node_states.get(n) != 'unresponsive':
-                    self._unresponsive(n, now - self._state_pending[n])
-                continue
-            if not cli.service_is_ready():
-                self.node_states[n] = 'unknown'
-                continue
-            fut = cli.call_async(GetState.Request())
-            self._state_pending[n] = now
-
-            def done(f, n=n, asked=now):
-                self._state_pending.pop(n, None)
-                if f.exception() is None and f.result() is not None:
-                    self._on_node_state(n, f.result().current_state.label, asked)
-            fut.add_done_callback(done)
-
-    def _unresponsive(self, node: str, waited_s: float) -> None:
-        self.node_states[node] = 'unresponsive'
-        why = f'{node} has not answered get_state for {waited_s:.1f} s (dead or frozen)'
-        self.diag.report(DiagnosticStatus.ERROR, why, name='supervision', node=node)
-        self.get_logger().error(why)
-        if not self.started:
-            return
-        for sup, name in self.supervised.items():
-            if name == node and sup is not Supervised.PLANT and \
-                    not self.monitor.streams[sup].expected and sup not in self.ctl.lost:
-                self.lost_wall[sup] = time.monotonic()
-                self.ctl.node_lost(sup, self.now_s(), why)
-                self._apply_outputs()
-
-    # --- supervision (quad_navigation.core.supervision) ------------------------------------
-    def _configure_supervision(self) -> None:
-        self.monitor = StreamMonitor()
-        self.lost_wall: dict[Supervised, float] = {}
-        self.own_cmds: deque = deque(maxlen=64)     # (topic, stamp ns) the executive sent
-        self.motor_sender = ''
-        self.last_odom_wall = time.monotonic()
-        self.last_sim_seen = (self.now_s(), time.monotonic())
-        self.plant_reported = False
-        if not self.supervised:
-            return
-
-        def events(topic):
-            return SubscriptionEventCallbacks(
-                deadline=lambda ev, t=topic: self._on_deadline(t, ev),
-                liveliness=lambda ev, t=topic: self._on_liveliness(t, ev))
-        self.sub(JointState, topics.MOTOR_CMD, self._on_motor_seen, qos.SUPERVISION,
-                 event_callbacks=events(topics.MOTOR_CMD))
-        self.sub(WrenchStamped, topics.THRUST_CMD, self._on_thrust_seen, qos.SUPERVISION,
-                 event_callbacks=events(topics.THRUST_CMD))
-        self.sub(QuaternionStamped, topics.ATTITUDE_CMD, self._on_attitude_seen,
-                 qos.SUPERVISION, event_callbacks=events(topics.ATTITUDE_CMD))
-        self.timer(0.02, self._supervise, clock=Clock(clock_type=ClockType.STEADY_TIME))
-
-    def _stream_sample(self, node: Supervised) -> None:
-        if node is Supervised.PLANT:
-            self.last_odom_wall = time.monotonic()
-            if self.plant_reported:
-                self.plant_reported = False
-                self.diag.report(DiagnosticStatus.OK, 'odom flows again', name='supervision')
-        if node not in self.supervised or not self.started:
-            return
-        if self.monitor.sample(node, self.now_s(), time.monotonic()):
-            self._node_back(node, 'its stream resumed')
-
-    def _own(self, topic: str, stamp) -> bool:
-        return (topic, stamp_to_ns(stamp)) in self.own_cmds
-
-    def _on_motor_seen(self, msg: JointState) -> None:
-        sender = msg.header.frame_id
-        if sender in _LOOPING_SENDERS:
-            self._stream_sample(Supervised.LOOPING)
-            return
-        if sender != self.motor_sender:
-            if self.motor_sender and sender:
-                self.diag.report(DiagnosticStatus.WARN, f'motor_cmd now from {sender} (was '
-                                 f'{self.motor_sender}): a standby took command',
-                                 name='supervision', sender=sender)
-                self.get_logger().warning(f'motor_cmd now from {sender}')
-            self.motor_sender = sender
-        self._stream_sample(Supervised.ANGLE)
-
-    def _on_thrust_seen(self, msg: WrenchStamped) -> None:
-        if not self._own(topics.THRUST_CMD, msg.header.stamp):
-            self._stream_sample(Supervised.HEIGHT)
-
-    def _on_attitude_seen(self, msg: QuaternionStamped) -> None:
-        if self._own(topics.ATTITUDE_CMD, msg.header.stamp):
-            return
-        # attributed to the layer that commands the attitude in this mode
-        mode = self.label.split(':', 1)[0]
-        self._stream_sample(Supervised.NAVIGATION if mode in ('FLY_BY_WIRE', 'TRAJECTORY')
-                            else Supervised.POSITION)
-
-    def _on_deadline(self, topic: str, ev) -> None:
-        # informative: the layers stop publishing when disabled, so a missed deadline is only
-        # news while the stream is expected (the StreamMonitor decides)
-        self.get_logger().debug(f'{topic}: requested deadline missed ({ev.total_count})')
-
-    def _on_liveliness(self, topic: str, ev) -> None:
-        if ev.not_alive_count_change > 0:
-            self.diag.report(DiagnosticStatus.WARN, f'{topic}: a publisher lost its liveliness '
-                             f'(alive {ev.alive_count}, not alive {ev.not_alive_count})',
-                             name='liveliness', topic=topic, alive=ev.alive_count,
-                             not_alive=ev.not_alive_count)
-
-    def _supervise(self) -> None:
-        """The StreamMonitor's check (every tick and every 20 ms of wall time)."""
-        if not self.supervised or not self.started or not self.active:
-            return
-        now_sim, now_wall = self.now_s(), time.monotonic()
-        # a stopped simulator stops sim time itself: said on wall time (nothing else moves)
-        if now_sim != self.last_sim_seen[0]:
-            self.last_sim_seen = (now_sim, now_wall)
-        quiet = now_wall - max(self.last_odom_wall, self.last_sim_seen[1])
-        if quiet > self.cfg['supervision.plant_wall_timeout_s'] and not self.plant_reported:
-            self.plant_reported = True
-            self.diag.report(DiagnosticStatus.ERROR, f'no odom and sim time stopped for '
-                             f'{quiet:.1f} s of wall time: the simulator (or the state '
-                             'estimator) is lost', name='supervision', node='plant')
-            self.get_logger().error(f'no odom and no sim time for {quiet:.1f} s')
-        for node, why in self.monitor.check(now_sim, now_wall):
-            if node not in self.supervised:
-                continue
-            self.lost_wall[node] = now_wall
-            self.ctl.node_lost(node, now_sim, f'{self.supervised[node]}: {why}')
-            self._apply_outputs()
+    # --- supervision (quad_navigation.supervisor) -------------------------------------------
+    def _node_lost(self, node: Supervised, why: str) -> None:
+        self.ctl.node_lost(node, self.now_s(), why)
+        self._apply_outputs()
 
     def _node_back(self, node: Supervised, why: str) -> None:
         if node not in self.ctl.lost:
             return
         self.ctl.node_back(node, self.now_s())
-        self.get_logger().info(f'{self.supervised.get(node, node.value)} back: {why}')
+        self.get_logger().info(f'{node.value} back: {why}')
         self._apply_outputs()
 
     # --- inputs ----------------------------------------------------------------------------
@@ -539,7 +376,7 @@ class ExecutiveNode(ManagedNode):
         self.ctl.set_state(sample)
         if self.odom_fresh.touch(self.now_s()):
             self.diag.report(DiagnosticStatus.OK, 'odom fresh again', name='odom')
-        self._stream_sample(Supervised.PLANT)
+        self.supervisor.odom()
         if self.active and not self.started:
             self._start(sample)
 
@@ -636,7 +473,7 @@ class ExecutiveNode(ManagedNode):
         if not self.started:
             return
         now = self.now_s()
-        self._supervise()
+        self.supervisor.check()
         went_stale = self.odom_fresh.check(now)
         fresh = self.ctl.state is not None and self.odom_fresh.fresh(now)
         sticks, yaw_stick = self._sticks()
