@@ -57,9 +57,11 @@ from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import euler_from_quat, motor_cmd_msg, quat_from_msg, stamp_to_ns
 from quad_msgs_tools.node_utils import Freshness, Param, run_node
-from quad_plant.core.envelope import check_state
+from quad_plant.core.envelope import check_stamp, check_state
 
 
+#: a standby in command steps back when the primary has commanded steadily this long (sim) [s]
+YIELD_AFTER_S = 0.1
 #: looping/state values in which the angle layer runs the level-first law (MODEL_SPEC 6.9 step 6)
 LEVEL_FIRST_STATES = ('CONTROL_ACTIVATION', 'ABORTED')
 
@@ -101,6 +103,8 @@ class AngleControllerNode(LayerNode):
         self.ctrl.update(0.0, 0.0, 0.0, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0, self.hover_thrust_n)
         self.in_command = self.cfg['role'] == 'primary'
         self.other_cmd = (None, None)   # (sim s, wall s) of the other instance's last command
+        self.other_since = 0.0          # sim s its current run of commands started
+        self.takeovers = 0
         self.last_yaw = 0.0
         self.enabled_at = (self.now_s(), time.monotonic())
         self.attitude_ref: tuple[float, float, float] | None = None
@@ -182,14 +186,22 @@ class AngleControllerNode(LayerNode):
         sender = msg.header.frame_id
         if sender in ('', self.get_name(), 'looping'):
             return
-        self.other_cmd = (stamp_to_ns(msg.header.stamp) * 1e-9, time.monotonic())
-        if self.in_command and self.cfg['role'] == 'standby':
-            # the primary commands again (restarted): the standby steps back
+        t = stamp_to_ns(msg.header.stamp) * 1e-9
+        last = self.other_cmd[0]
+        if last is None or t - last > self.cfg['takeover_sim_s'] or t < last:
+            self.other_since = t             # its commands (re)started here
+        self.other_cmd = (t, time.monotonic())
+        if self.in_command and self.cfg['role'] == 'standby' and \
+                t - self.other_since >= YIELD_AFTER_S:
+            # the primary commands again, steadily (restarted, or back from a stall): the
+            # standby steps back (not at its first command: a primary that stalls now and
+            # then on a loaded machine would make the two swap at every stall)
             self.in_command = False
             self._publish_role()
             self.diag.report(DiagnosticStatus.OK, f'{sender} commands again: standby',
-                             name='standby')
-            self.get_logger().info(f'{sender} commands again: back to standby')
+                             name='standby', takeovers=self.takeovers)
+            self.get_logger().info(f'{sender} commands again: back to standby',
+                                   throttle_duration_sec=1.0)
 
     def _takeover_check(self, now_sim: float | None = None) -> None:
         """Standby: take command when no other instance commands (sim or wall rule)."""
@@ -210,9 +222,10 @@ class AngleControllerNode(LayerNode):
             self._publish_role()
             why = (f'no motor_cmd from another angle instance for {gap_sim * 1e3:.0f} ms of sim '
                    f'time ({gap_wall * 1e3:.0f} ms wall): the standby takes command')
+            self.takeovers += 1
             self.diag.report(DiagnosticStatus.WARN, why, name='standby', gap_sim_s=gap_sim,
-                             gap_wall_s=gap_wall)
-            self.get_logger().warning(why)
+                             gap_wall_s=gap_wall, takeovers=self.takeovers)
+            self.get_logger().warning(why, throttle_duration_sec=1.0)
 
     def on_enable_changed(self, enabled: bool) -> None:
         # a re-enabled layer starts level at the current yaw, with the trim, until told more
@@ -225,6 +238,7 @@ class AngleControllerNode(LayerNode):
             q = quat_from_msg(msg.orientation)
             w = (msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z)
             check_state(rate_rad_s=w)
+            check_stamp(stamp_to_ns(msg.header.stamp) * 1e-9, self.now_s())
         except ValueError as exc:
             self.refuse('imu', str(exc))
             return

@@ -30,9 +30,9 @@ from std_msgs.msg import String
 
 from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
-from quad_msgs_tools.convert import euler_from_quat, quat_from_msg
+from quad_msgs_tools.convert import euler_from_quat, quat_from_msg, stamp_to_ns
 from quad_msgs_tools.node_utils import Freshness, Param, run_node
-from quad_plant.core.envelope import check_state
+from quad_plant.core.envelope import check_stamp, check_state
 
 
 def world_velocity(msg: Odometry, q_wxyz) -> np.ndarray:
@@ -84,6 +84,7 @@ class HeightControllerNode(LayerNode):
             p = msg.pose.pose.position
             v_w = world_velocity(msg, q)
             check_state(position_m=(p.x, p.y, p.z), velocity_m_s=v_w)
+            check_stamp(stamp_to_ns(msg.header.stamp) * 1e-9, self.now_s())
             vz = float(v_w[2])
         except ValueError as exc:
             self.refuse('odom', str(exc))

@@ -26,9 +26,10 @@ from nav_msgs.msg import Odometry
 
 from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
-from quad_msgs_tools.convert import euler_from_quat, quat_from_euler, quat_from_msg, quat_to_msg
+from quad_msgs_tools.convert import (euler_from_quat, quat_from_euler, quat_from_msg,
+                                     quat_to_msg, stamp_to_ns)
 from quad_msgs_tools.node_utils import Freshness, run_node
-from quad_plant.core.envelope import check_state
+from quad_plant.core.envelope import check_stamp, check_state
 
 
 class PositionControllerNode(LayerNode):
@@ -66,6 +67,7 @@ class PositionControllerNode(LayerNode):
             q = quat_from_msg(msg.pose.pose.orientation)
             p = msg.pose.pose.position
             check_state(position_m=(p.x, p.y, p.z))
+            check_stamp(stamp_to_ns(msg.header.stamp) * 1e-9, self.now_s())
             x, y = float(p.x), float(p.y)
         except ValueError as exc:
             self.refuse('odom', str(exc))

@@ -44,15 +44,16 @@ class DiagnosticsReporter:
         self._pub.publish(arr)
 
     def report_throttled(self, level, message: str, name: str, period_s: float = 0.5,
-                         **values) -> None:
-        """``report``, at most once per ``period_s`` (wall) for ``name``; the reports folded in
-        since the last one are counted in ``suppressed``."""
+                         key: str | None = None, **values) -> None:
+        """``report``, at most once per ``period_s`` (wall) for ``key`` (default: ``name``);
+        the reports folded in since the last one are counted in ``suppressed``."""
         now = time.monotonic()
-        last, folded = self._throttle.get(name, (-1e9, 0))
+        key = name if key is None else key
+        last, folded = self._throttle.get(key, (-1e9, 0))
         if now - last < period_s:
-            self._throttle[name] = (last, folded + 1)
+            self._throttle[key] = (last, folded + 1)
             return
-        self._throttle[name] = (now, 0)
+        self._throttle[key] = (now, 0)
         self.report(level, message, name=name, suppressed=folded, **values)
 
     def set_status(self, key: str, level, message: str, **values) -> None:

@@ -39,12 +39,16 @@ class PublisherGuard:
         expected: resolved topic name -> the node names allowed to publish it ([] = not checked).
         on_change: called with (topic, trusted) when a topic's trust changes.
         period_s: wall-clock period of the graph check.
+        enforce: ignore an untrusted topic's messages (False: report the foreign publisher
+            only -- the plant's motor_cmd: ignoring every command would stop the motors, a
+            worse outcome than validating each message).
     """
 
     def __init__(self, node, expected: Dict[str, Sequence[str]],
                  on_change: Callable[[str, bool], None] | None = None,
-                 period_s: float = 0.5) -> None:
+                 period_s: float = 0.5, enforce: bool = True) -> None:
         self.node = node
+        self.enforce = enforce
         self.expected = {t: set(v) for t, v in expected.items() if v}
         self.untrusted: Dict[str, List[str]] = {}
         self.ignored: Dict[str, int] = {t: 0 for t in self.expected}
@@ -56,6 +60,9 @@ class PublisherGuard:
 
     def trusted(self, topic: str) -> bool:
         """Accept a message on ``topic`` now? (counts the ignored ones)."""
+        if not self.enforce:
+            self.check()
+            return True
         if topic in self.pending:
             # a publisher matched a moment ago: the graph may not list it yet, so nothing on
             # this topic is taken until the match has settled and been checked
@@ -98,8 +105,9 @@ class PublisherGuard:
             if foreign and not was:
                 self.untrusted[topic] = foreign
                 msg = (f'{topic}: unexpected publisher(s) {", ".join(foreign)} (expected '
-                       f'{", ".join(sorted(allowed))}): its messages are ignored until it '
-                       'is gone')
+                       f'{", ".join(sorted(allowed))}): ' +
+                       ('its messages are ignored until it is gone' if self.enforce else
+                        'reported only: every message is still validated and taken'))
                 self.node.get_logger().error(msg)
                 self.node.diag.report(ERROR, msg, name='integrity', topic=topic,
                                       foreign=','.join(foreign))
@@ -115,10 +123,22 @@ class PublisherGuard:
                     self.on_change(topic, True)
 
     def matched_callback(self, topic: str, settle_s: float = 0.25) -> Callable:
-        """The ``matched`` event callback of ``topic``'s subscription: a new publisher holds
-        the topic's messages for ``settle_s`` (wall), then the graph is checked."""
+        """The ``matched`` event callback of ``topic``'s subscription: the graph is checked at
+        once; when it does not list every matched publisher yet (discovery still going on),
+        the topic's messages wait up to ``settle_s`` (wall) until it does."""
         def cb(event) -> None:
-            if topic in self.expected and getattr(event, 'current_count_change', 1) > 0:
-                self.pending[topic] = time.monotonic() + settle_s
+            if topic not in self.expected:
+                return
             self.check(force=True)
+            listed = self._listed(topic)
+            if getattr(event, 'current_count_change', 1) > 0 and \
+                    listed < getattr(event, 'current_count', 0):
+                self.pending[topic] = time.monotonic() + settle_s
         return cb
+
+    def _listed(self, topic: str) -> int:
+        try:
+            return sum(1 for i in self.node.get_publishers_info_by_topic(topic)
+                       if i.node_name != UNKNOWN_NODE)
+        except Exception:  # noqa: BLE001
+            return 0

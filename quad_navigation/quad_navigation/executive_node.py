@@ -164,7 +164,7 @@ _PARAMS = [
           read_only=True),
     Param('supervision.looping', 'looping', 'The looping node (motor_cmd during a flip)',
           read_only=True),
-    Param('supervision.plant_wall_timeout_s', 1.0, 'No odom and no sim-time advance for this '
+    Param('supervision.plant_wall_timeout_s', 3.0, 'No odom and no sim-time advance for this '
           'long (wall): the simulator (or the estimator) is reported lost [s]', min=0.1,
           max=60.0),
 ]
@@ -320,11 +320,17 @@ class ExecutiveNode(ManagedNode):
                 self.pub_thrust.publish(w)
             elif e.kind == 'diag':
                 level, name, message, values = e.value
-                self.diag.report(_LEVELS[level], message, name=name, **values)
+                if 'refused' in message:      # inputs may come at any rate
+                    self.diag.report_throttled(_LEVELS[level], message, name=name,
+                                               key=f'{name}:{message}', **values)
+                else:
+                    self.diag.report(_LEVELS[level], message, name=name, **values)
             elif e.kind == 'log':   # one call site per severity (rclpy requires it)
                 level, text = e.value
                 if level == 'info':
                     self.get_logger().info(text)
+                elif level == 'warning' and 'refused' in text:
+                    self.get_logger().warning(text, throttle_duration_sec=0.25)
                 elif level == 'warning':
                     self.get_logger().warning(text)
                 else:
@@ -367,7 +373,7 @@ class ExecutiveNode(ManagedNode):
     # --- inputs ----------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
         try:
-            o = parse_odom(msg)
+            o = parse_odom(msg, self.now_s())
         except ValueError as exc:
             self.diag.report_throttled(DiagnosticStatus.ERROR, f'odom refused: {exc}',
                                        name='odom')

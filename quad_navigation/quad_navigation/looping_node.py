@@ -42,6 +42,7 @@ from std_msgs.msg import Bool, String
 
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import motor_cmd_msg, quat_from_msg, stamp_to_ns
+from quad_plant.core.envelope import check_stamp, check_state
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
 from quad_msgs_tools.node_utils import Param, run_node
 from quad_navigation.core.looping import LoopingConfig, LoopingController, tau1_with_lag
@@ -142,7 +143,7 @@ class LoopingNode(ManagedNode):
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
-            self.odom = parse_odom(msg)
+            self.odom = parse_odom(msg, self.now_s())
         except ValueError as exc:
             self.diag.report_throttled(DiagnosticStatus.ERROR, f'odom refused: {exc}',
                                        name='odom')
@@ -176,11 +177,13 @@ class LoopingNode(ManagedNode):
         t = stamp_to_ns(msg.header.stamp) * 1e-9
         try:
             q = quat_from_msg(msg.orientation)
+            w = msg.angular_velocity
+            check_state(rate_rad_s=(w.x, w.y, w.z))
+            check_stamp(t, self.now_s())
         except ValueError as exc:
             self.diag.report_throttled(DiagnosticStatus.ERROR, f'imu refused: {exc}',
                                        name='imu')
             return
-        w = msg.angular_velocity
         a = msg.linear_acceleration
         accel_b = np.array([a.x, a.y, a.z], dtype=float)
         vz = self._vz(t, q, accel_b) if np.all(np.isfinite(accel_b)) else \
@@ -188,7 +191,7 @@ class LoopingNode(ManagedNode):
         u = self.loop.step(t, self.odom.position_m, self.odom.yaw_rad,
                            self.height_state == 'HOVER', vz, float(w.y), q)
         if u is not None:
-            self.pub_motor.publish(motor_cmd_msg(msg.header.stamp, u))
+            self.pub_motor.publish(motor_cmd_msg(msg.header.stamp, u, self.get_name()))
         self._apply()
 
 

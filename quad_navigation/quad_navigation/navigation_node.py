@@ -135,9 +135,13 @@ class NavigationNode(ManagedNode):
                 self._publish_state(e.value)
             elif e.kind == 'diag':
                 level, name, message, values = e.value
-                self.diag.report(_LEVELS[level], message, name=name, **values)
+                if 'refused' in message:      # inputs may come at any rate
+                    self.diag.report_throttled(_LEVELS[level], message, name=name,
+                                               key=f'{name}:{message}', **values)
+                else:
+                    self.diag.report(_LEVELS[level], message, name=name, **values)
             elif e.kind == 'log':
-                self.get_logger().warning(e.value[1])
+                self.get_logger().warning(e.value[1], throttle_duration_sec=1.0)
 
     # --- inputs ----------------------------------------------------------------------------
     def _on_enable(self, msg: Bool) -> None:
@@ -165,18 +169,27 @@ class NavigationNode(ManagedNode):
     def _on_ref(self, msg: PoseStamped) -> None:
         try:
             _, _, z, yaw = parse_pose(msg)
-        except ValueError:
+        except ValueError as exc:
+            self.nav.refuse('position_ref', str(exc))
+            self._apply()
             return
         self.nav.set_reference(z, yaw)
+
+    def _refuse_mission(self, reason: str) -> None:
+        self.nav.refuse('waypoints', reason)
+        if self.nav.state != 'TRACKING':
+            self.nav.set_state('REFUSED')
+        self._apply()
 
     def _on_waypoints(self, msg: Path) -> None:
         t0 = time.monotonic()
         if msg.header.frame_id not in ('', topics.WORLD_FRAME):
-            self.nav.refuse('waypoints', f"frame_id '{msg.header.frame_id}' is not "
-                            f"'{topics.WORLD_FRAME}'")
-            if self.nav.state != 'TRACKING':
-                self.nav.set_state('REFUSED')
-            self._apply()
+            self._refuse_mission(f"frame_id '{msg.header.frame_id}' is not "
+                                 f"'{topics.WORLD_FRAME}'")
+            return
+        if len(msg.poses) > self.cfg['max_points']:     # refused before any work on it
+            self._refuse_mission(f'{len(msg.poses)} waypoints, more than '
+                                 f'max_points={self.cfg["max_points"]}')
             return
         points = [(ps.pose.position.x, ps.pose.position.y, ps.pose.position.z)
                   for ps in msg.poses]
@@ -204,7 +217,7 @@ class NavigationNode(ManagedNode):
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
-            o = parse_odom(msg)
+            o = parse_odom(msg, self.now_s())
         except ValueError as exc:
             self.nav.refuse('odom', str(exc))
             self._apply()

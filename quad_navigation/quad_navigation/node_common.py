@@ -17,7 +17,7 @@ from quad_msgs_tools import topics
 from quad_msgs_tools.convert import (euler_from_quat, quat_from_euler, quat_from_msg,
                                      quat_to_msg, stamp_to_ns)
 from quad_msgs_tools.node_utils import Freshness  # noqa: F401 - re-exported
-from quad_plant.core.envelope import check_state
+from quad_plant.core.envelope import check_stamp, check_state
 from quad_plant.core.rotation import rotation_matrix
 
 
@@ -40,12 +40,13 @@ class OdomSample:
     yaw_rad: float
 
 
-def parse_odom(msg: Odometry) -> OdomSample:
-    """Validate an odom message and convert it.
+def parse_odom(msg: Odometry, now_s: float | None = None) -> OdomSample:
+    """Validate an odom message and convert it (with ``now_s``, the receiver's sim time, its
+    stamp is checked too).
 
     Raises:
         ValueError: NaN/Inf, a state beyond the plausibility bounds
-            (quad_plant.core.envelope) or an invalid quaternion.
+            (quad_plant.core.envelope), an invalid quaternion, a stamp far from now_s.
     """
     q = quat_from_msg(msg.pose.pose.orientation)
     p = msg.pose.pose.position
@@ -53,7 +54,10 @@ def parse_odom(msg: Odometry) -> OdomSample:
     pos = np.array([p.x, p.y, p.z], dtype=float)
     v_b = np.array([v.x, v.y, v.z], dtype=float)
     check_state(pos, v_b)        # NaN, Inf, 1e308, 1e3 m/s: refused like a NaN
-    return OdomSample(t_s=stamp_to_ns(msg.header.stamp) * 1e-9, position_m=pos,
+    t_s = stamp_to_ns(msg.header.stamp) * 1e-9
+    if now_s is not None:
+        check_stamp(t_s, now_s)
+    return OdomSample(t_s=t_s, position_m=pos,
                       velocity_m_s=rotation_matrix(q) @ v_b, q_wxyz=q,
                       yaw_rad=euler_from_quat(q)[2])
 

@@ -19,8 +19,12 @@ Watches
                             the loss is back; one that leaves a request unanswered for
                             UNRESPONSIVE_S is unresponsive (reported, and lost for the fault
                             table when its stream is not in use now)
-Checks every 20 ms of wall time (and on each executive tick): the StreamMonitor; no odom and no
-sim-time advance for ``plant_wall_timeout_s`` of wall time: the simulator is reported lost.
+Checks every 10 ms of wall time (and on each executive tick): the StreamMonitor (not right after
+the executive itself stalled: a check later than SELF_STALL_S after the previous one only
+notes it); no odom and no
+sim-time advance for ``plant_wall_timeout_s`` of wall time: the simulator is reported lost. A
+(re)started executive waits up to STARTUP_GRACE_S for the first sample of every expected stream
+before it checks (its subscriptions need discovery to match).
 """
 from __future__ import annotations
 
@@ -43,6 +47,12 @@ from quad_navigation.core.supervision import expected_streams, StreamMonitor, Su
 
 #: a lifecycle get_state left unanswered this long (wall) makes the node unresponsive [s]
 UNRESPONSIVE_S = 2.0
+#: the wall-clock period of the stream check [s]
+CHECK_PERIOD_S = 0.01
+#: a check later than this after the previous one means the executive itself stalled [s]
+SELF_STALL_S = 0.1
+#: a (re)started executive checks no stream it has not heard yet for this long (wall) [s]
+STARTUP_GRACE_S = 5.0
 #: motor_cmd senders that are the looping node (header.frame_id; quad_msgs_tools.convert)
 LOOPING_SENDERS = ('looping',)
 
@@ -74,13 +84,17 @@ class NodeSupervisor:
         self.lost_wall: Dict[Supervised, float] = {}
         self.own_cmds: deque = deque(maxlen=64)     # (topic, stamp ns) the executive sent
         self.motor_sender = ''
+        self.sender_changes = 0
         self.mode = ''
         self.last_odom_wall = time.monotonic()
         self.last_sim_seen = (node.now_s(), time.monotonic())
         self.plant_reported = False
+        self.started_wall = None
+        self.last_check_wall = None
+        self.self_stalls = 0
         watched = list(dict.fromkeys(watched))
         self.node_states: Dict[str, str] = {n: 'unknown' for n in watched}
-        self._pending: Dict[str, float] = {}     # node -> wall time of the open request
+        self._pending: Dict[str, tuple] = {}     # node -> (wall time asked, future)
         self._clients = {n: node.client(GetState, f'{n}/get_state') for n in watched}
         for n in watched:
             node.sub(TransitionEvent, f'{n}/transition_event',
@@ -101,7 +115,7 @@ class NodeSupervisor:
                  event_callbacks=events(topics.THRUST_CMD))
         node.sub(QuaternionStamped, topics.ATTITUDE_CMD, self._on_attitude, qos.SUPERVISION,
                  event_callbacks=events(topics.ATTITUDE_CMD))
-        node.timer(0.02, self.check, clock=steady)
+        node.timer(CHECK_PERIOD_S, self.check, clock=steady)
 
     # --- what the executive tells it ---------------------------------------------------------
     def expect(self, enables: Dict[str, bool], label: str) -> None:
@@ -135,15 +149,21 @@ class NodeSupervisor:
 
     def _on_motor(self, msg: JointState) -> None:
         sender = msg.header.frame_id
+        if not sender:
+            return               # not a flight node's (they name themselves): no evidence
         if sender in LOOPING_SENDERS:
             self._sample(Supervised.LOOPING)
             return
         if sender != self.motor_sender:
-            if self.motor_sender and sender:
-                self.node.diag.report(DiagnosticStatus.WARN, f'motor_cmd now from {sender} '
-                                      f'(was {self.motor_sender}): a standby took command',
-                                      name='supervision', sender=sender)
-                self.node.get_logger().warning(f'motor_cmd now from {sender}')
+            if self.motor_sender:
+                self.sender_changes += 1
+                self.node.diag.report_throttled(
+                    DiagnosticStatus.WARN, f'motor_cmd now from {sender} (was '
+                    f'{self.motor_sender}): another angle instance took command',
+                    name='supervision', key='motor_cmd sender', period_s=1.0, sender=sender,
+                    changes=self.sender_changes)
+                self.node.get_logger().warning(f'motor_cmd now from {sender}',
+                                               throttle_duration_sec=1.0)
             self.motor_sender = sender
         self._sample(Supervised.ANGLE)
 
@@ -175,6 +195,20 @@ class NodeSupervisor:
         if not self.supervised or not self.running():
             return
         now_sim, now_wall = self.node.now_s(), time.monotonic()
+        if self.started_wall is None:
+            self.started_wall = now_wall
+        last, self.last_check_wall = self.last_check_wall, now_wall
+        if last is not None and now_wall - last > SELF_STALL_S:
+            # the executive itself did not run (a loaded machine): the gaps it sees now are
+            # its own; the samples waiting in its queues are taken before the next check
+            self.self_stalls += 1
+            self.last_sim_seen = (now_sim, now_wall)
+            return
+        if now_wall - self.started_wall < STARTUP_GRACE_S and any(
+                st.expected and st.samples == 0 for st in self.monitor.streams.values()):
+            # a (re)started executive: its subscriptions match the publishers within a few
+            # seconds of discovery; a stream it has not heard yet is not a lost one
+            return
         # a stopped simulator stops sim time itself: said on wall time (nothing else moves)
         if now_sim != self.last_sim_seen[0]:
             self.last_sim_seen = (now_sim, now_wall)
@@ -197,6 +231,7 @@ class NodeSupervisor:
         sent at ``asked_wall``): a lost node that is active again (asked after the loss) is
         back."""
         self.node_states[node] = label
+        self._drop_pending(node)         # it answered (or announced itself): ask afresh
         if label != 'active' or not self.running():
             return
         for sup, name in self.supervised.items():
@@ -211,21 +246,34 @@ class NodeSupervisor:
         now = time.monotonic()
         for n, cli in self._clients.items():
             if n in self._pending:
-                if now - self._pending[n] > UNRESPONSIVE_S and \
-                        self.node_states.get(n) != 'unresponsive':
-                    self._unresponsive(n, now - self._pending[n])
-                continue
+                asked, _ = self._pending[n]
+                if now - asked <= UNRESPONSIVE_S:
+                    continue
+                # no answer: unresponsive (once per episode); the request is dropped and a
+                # fresh one sent, so that a restarted process is asked, not the dead one
+                if self.node_states.get(n) != 'unresponsive':
+                    self._unresponsive(n, now - asked)
+                self._drop_pending(n)
             if not cli.service_is_ready():
-                self.node_states[n] = 'unknown'
+                if self.node_states.get(n) != 'unresponsive':
+                    self.node_states[n] = 'unknown'
                 continue
             fut = cli.call_async(GetState.Request())
-            self._pending[n] = now
+            self._pending[n] = (now, fut)
 
             def done(f, n=n, asked=now):
-                self._pending.pop(n, None)
-                if f.exception() is None and f.result() is not None:
-                    self._on_node_state(n, f.result().current_state.label, asked)
+                if self._pending.get(n, (None, None))[1] is f:
+                    self._pending.pop(n, None)
+                if f.cancelled() or f.exception() is not None or f.result() is None:
+                    return
+                self._on_node_state(n, f.result().current_state.label, asked)
             fut.add_done_callback(done)
+
+    def _drop_pending(self, node: str) -> None:
+        asked_fut = self._pending.pop(node, None)
+        if asked_fut is not None and not asked_fut[1].done():
+            self._clients[node].remove_pending_request(asked_fut[1])
+            asked_fut[1].cancel()
 
     def _unresponsive(self, node: str, waited_s: float) -> None:
         self.node_states[node] = 'unresponsive'

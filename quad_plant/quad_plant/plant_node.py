@@ -39,9 +39,12 @@ Parameters (ros2_ws/config/plant.yaml; all read-only after start)
                                  set false (the graph runner releases it; released once)
     autostart                    configure + activate at start (default true: a hand start)
 
-Invalid commands (NaN/Inf, wrong entry count, unknown names) are refused and reported; voltages
-outside [0, U_max] are clamped and counted. The node never dies on bad input. SIGINT and SIGTERM
-end it with exit code 0.
+Invalid commands (NaN/Inf, wrong entry count, unknown names, voltages outside [-0.5 V,
+1.25 U_max]) are refused and reported; voltages outside [0, U_max] are clamped and counted. With
+``integrity.motor_cmd`` set (the graph: the angle instances and looping), a motor_cmd publisher
+of another node is reported at ERROR (quad_msgs_tools.integrity); its messages are still
+validated one by one and taken (the motors cannot ignore their bus). The node never dies on bad input. SIGINT and SIGTERM end it with
+exit code 0.
 """
 from collections import deque
 import dataclasses
@@ -51,11 +54,14 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock as RclpyClock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from sensor_msgs.msg import Imu, JointState
 
 from quad_msgs_tools import qos, topics
+from quad_msgs_tools.integrity import PublisherGuard
 from quad_msgs_tools.convert import ns_to_stamp, parse_motor_cmd, quat_to_msg, stamp_to_ns
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
 from quad_msgs_tools.node_utils import ConfigError, Param, run_node, stop_requested
@@ -102,6 +108,8 @@ def _params_spec() -> list[Param]:
               max=1000, read_only=True),
         Param('diagnostics_period_s', 1.0, 'Health summary period, sim time [s]', min=0.05,
               max=60.0),
+        Param('integrity.motor_cmd', [''], 'Nodes allowed to publish motor_cmd ([""]: not '
+              'checked; the graph sets the angle instances and looping)', read_only=True),
         Param('hold_sim_time', False,
               'Hold sim time (publishing the state) until set false; the graph runner releases '
               'it once every node is active'),
@@ -174,11 +182,22 @@ class PlantSim(ManagedNode):
         self.wall_start: float | None = None
 
         self.pub_clock = self.pub(Clock, topics.CLOCK, qos.CLOCK)
-        self.pub_imu = self.pub(Imu, topics.IMU, qos.SENSOR)
+        self.pub_imu = self.pub(Imu, topics.IMU, qos.SENSOR_PUB)
         self.pub_odom = self.pub(Odometry, topics.ODOM, qos.SENSOR_PUB)
         self.pub_rotor = self.pub(JointState, topics.ROTOR_STATE, qos.SENSOR_PUB)
         self.pub_vehicle = self.pub(String, topics.VEHICLE, qos.LATCHED)
-        self.sub(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.COMMAND)
+        # who may command the motors (quad_msgs_tools.integrity): a foreign publisher is
+        # reported at ERROR; its messages are not ignored (ignoring every motor_cmd while it
+        # is there would stop the motors after the ESC time-out: worse than validating each)
+        motor_topic = self.guard_topic = self.resolve_topic_name(topics.MOTOR_CMD)
+        self.guard = PublisherGuard(self, {motor_topic: [n for n in v['integrity.motor_cmd']
+                                                         if n]}, enforce=False)
+        self.sub(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.COMMAND,
+                 event_callbacks=SubscriptionEventCallbacks(
+                     matched=self.guard.matched_callback(motor_topic))
+                 if self.guard.expected else None)
+        if self.guard.expected:
+            self.timer(0.5, self.guard.check, clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f'plant_sim: vehicle {self.vehicle_info.name} ({self.vehicle_info.path}, hash '
             f'{self.vehicle_info.hash}), hover at {self._hover_v():.3f} V, '
@@ -196,14 +215,20 @@ class PlantSim(ManagedNode):
 
     # --- inputs --------------------------------------------------------------------------
     def _on_motor_cmd(self, msg: JointState) -> None:
+        if self.guard.expected:
+            self.guard.trusted(self.guard_topic)      # report-only: checks the graph
+        u_max = self.params.u_max_v
         try:
             u = parse_motor_cmd(msg)
+            if np.any(u < -0.5) or np.any(u > 1.25 * u_max):
+                # far outside what an ESC takes: not a command (a corrupt or forged message)
+                raise ValueError(f'voltages {np.round(u, 3).tolist()} outside [-0.5, '
+                                 f'{1.25 * u_max:g}] V')
         except ValueError as exc:
             self.counts['refused'] += 1
-            self.diag.report(DiagnosticStatus.ERROR, f'motor_cmd refused: {exc}',
-                             name='motor_cmd', refused=self.counts['refused'])
+            self.diag.report_throttled(DiagnosticStatus.ERROR, f'motor_cmd refused: {exc}',
+                                       name='motor_cmd', refused=self.counts['refused'])
             return
-        u_max = self.params.u_max_v
         if np.any(u < 0.0) or np.any(u > u_max):
             self.counts['clamped'] += 1
             u = np.clip(u, 0.0, u_max)

@@ -25,7 +25,7 @@ nodes:
     set: {bag_path: '{run_dir}/bag'}
   - name: plant_sim
     module: quad_plant.plant_node
-    params: [plant.yaml]
+    params: [plant.yaml, integrity.yaml]
     use_sim_time: false
     set: {real_time_factor: 3.0, lockstep: true}
   - name: angle_controller

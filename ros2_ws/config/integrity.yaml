@@ -17,3 +17,6 @@
   ros__parameters:
     integrity.enable: [executive]
     integrity.position_ref: [executive]
+/**/plant_sim:
+  ros__parameters:
+    integrity.motor_cmd: [angle_controller, angle_controller_standby, looping]

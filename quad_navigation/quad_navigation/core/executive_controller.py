@@ -76,6 +76,9 @@ class ExecutiveConfig:
         deadband: stick deadband (fraction of travel).
         degraded_land_after_s: a lost position layer that does not come back within this long
             (sim) turns the degraded hold into a landing [s].
+        loss_confirm_s: a lost height, navigation or angle layer (or plant) that is not back
+            within this long (sim) is confirmed lost: the fault table's full response (a
+            landing, the position hold, FAILSAFE) follows the first, holding one [s].
         descent_gain_per_m_s: the last-resort collective with a lost height layer,
             T = m g (1 + k (v_z,ref - v_z)) [1/(m/s)] (a first-order descent, 1/(g k) = 0.5 s).
         fbw: FlyByWireConfig of the stick logic.
@@ -97,6 +100,7 @@ class ExecutiveConfig:
     yaw_rate_rad_s: float = 0.8
     deadband: float = 0.05
     degraded_land_after_s: float = 10.0
+    loss_confirm_s: float = 0.5
     descent_gain_per_m_s: float = 0.2
     fbw: FlyByWireConfig = field(default_factory=FlyByWireConfig)
     sequencer: SequencerThresholds = field(default_factory=SequencerThresholds)
@@ -170,6 +174,8 @@ class ExecutiveController:
         self.last_resort_diag_s = -1e9
         self.last_fbw = None            # the FlyByWireCommand of the last FLY_BY_WIRE tick
         self.lost: Dict[Supervised, str] = {}   # lost node -> why (supervision)
+        self.lost_since: Dict[Supervised, float] = {}
+        self.confirmed: set = set()              # lost nodes whose full response was applied
         self.degraded_since: Optional[float] = None
         self._effects: List[Effect] = []
 
@@ -347,25 +353,55 @@ class ExecutiveController:
     # --- supervision: the fault table's responses -----------------------------------------
     def node_lost(self, node: Supervised, t_s: float, why: str = '') -> Response:
         """A supervised node's stream is lost: apply the fault table's response (emitted as
-        diagnostics, requests and references); returns the response."""
+        diagnostics, requests and references); returns the response.
+
+        The response comes in two steps. At once, the executive holds what the lost node did
+        (the collective for the height layer, a braked level attitude for the position and
+        navigation layers; the flip is abandoned at once), reported at WARN with the mode's
+        sub-state naming the node: a node that was only late (a loaded machine) resumes its
+        stream and nothing else happens. A node not back within ``loss_confirm_s`` is
+        confirmed lost (ERROR) and the full response follows (a landing, the position hold,
+        FAILSAFE); the position layer's level hold lasts ``degraded_land_after_s``."""
         node = Supervised(node)
         if node in self.lost:
             return fault_response(node, self.exe.mode)
         mode = self.exe.mode
         resp = fault_response(node, mode)
         self.lost[node] = why
-        self._diag('ERROR', 'supervision', f'{node.value} lost in {self.label()}: {why}; '
-                   f'response {resp.value}', node=node.value, response=resp.value, t_s=t_s)
-        self._log('error', f'{node.value} lost ({why}): {resp.value}')
-        x, y, z, yaw = self.current_pose()
+        self.lost_since[node] = t_s
+        self._diag('WARN', 'supervision', f'{node.value} lost in {self.label()}: {why}; '
+                   f'response {resp.value}', node=node.value, response=resp.value,
+                   t_s=f'{t_s:.4f}')
+        self._log('warning', f'{node.value} lost ({why}): {resp.value}')
+        x, y, z, _ = self.current_pose()
         _, _, _, ryaw = self.ref_or_pose()
-        if resp is Response.HOLD_POSITION:
-            self.request(Event.SET_POSITION, t_s)
-        elif resp is Response.LEVEL_HOLD:
+        if resp is Response.LEVEL_HOLD:
+            # at once: the executive brakes and levels (DEGRADED); the goal being sequenced is
+            # kept for a layer that was only late; confirmed, the vehicle holds where it is
+            self.degraded_since = t_s
+        elif resp is Response.ABORT_FLIP:
+            self._confirm(node, t_s)
+        return resp
+
+    def _confirm(self, node: Supervised, t_s: float) -> None:
+        """The full response of a node still lost (see node_lost)."""
+        self.confirmed.add(node)
+        mode = self.exe.mode
+        resp = fault_response(node, mode)
+        waited = t_s - self.lost_since.get(node, t_s)
+        self._diag('ERROR', 'supervision', f'{node.value} lost ({self.lost.get(node, "")}), '
+                   f'not back after {waited:.2f} s: {resp.value}', node=node.value,
+                   response=resp.value, confirmed=True, t_s=f'{t_s:.4f}')
+        self._log('error', f'{node.value} still lost after {waited:.2f} s: {resp.value}')
+        if resp is Response.LEVEL_HOLD:
             if mode is Mode.TAKE_OFF:
                 self.request(Event.TAKEOFF_DONE, t_s)
-            self.degraded_since = t_s
+            x, y, z, _ = self.current_pose()
+            _, _, _, ryaw = self.ref_or_pose()
+            self.pos_hold = True
             self.set_ref(x, y, z, ryaw, force=True)    # the height layer holds this altitude
+        elif resp is Response.HOLD_POSITION:
+            self.request(Event.SET_POSITION, t_s)
         elif resp is Response.DESCENT_COLLECTIVE:
             if mode in (Mode.TAKE_OFF, Mode.POSITION, Mode.FLY_BY_WIRE, Mode.TRAJECTORY):
                 self.request(Event.LAND, t_s)
@@ -376,7 +412,13 @@ class ExecutiveController:
         elif resp is Response.STALE_STATE:
             if mode not in (Mode.LANDED, Mode.FAILSAFE):
                 self.request(Event.STALE_STATE, t_s)
-        return resp
+
+    def _confirm_losses(self, t_s: float) -> None:
+        for node in list(self.lost):
+            if node in self.confirmed:
+                continue
+            if t_s - self.lost_since[node] >= self.cfg.loss_confirm_s - 1e-9:
+                self._confirm(node, t_s)
 
     def node_back(self, node: Supervised, t_s: float) -> None:
         """A lost node answers again: re-integrate it from the current vehicle state (a hold
@@ -385,16 +427,19 @@ class ExecutiveController:
         if node not in self.lost:
             return
         del self.lost[node]
+        self.lost_since.pop(node, None)
+        confirmed = node in self.confirmed
+        self.confirmed.discard(node)
         x, y, z, yaw = self.current_pose()
         _, _, _, ryaw = self.ref_or_pose()
         self._diag('OK', 'supervision', f'{node.value} is back in {self.label()}: '
-                   're-integrated at the current state', node=node.value, t_s=t_s)
+                   're-integrated at the current state', node=node.value, t_s=f'{t_s:.4f}')
         self._log('info', f'{node.value} back')
         if node is Supervised.POSITION and self.degraded_since is not None:
             self.degraded_since = None
-            if self.exe.mode is Mode.POSITION:
-                self.hold(x, y, z, ryaw)
-        elif node is Supervised.HEIGHT:
+            if self.exe.mode is Mode.POSITION and confirmed:
+                self.hold(x, y, z, ryaw)      # (a layer only late carries on with the goal)
+        elif node is Supervised.HEIGHT and confirmed:
             rx, ry, _, ryaw = self.ref_or_pose()
             self.set_ref(rx, ry, z, ryaw, force=True)   # from where it is now (a descent
             #                                              goes on from here at land_rate)
@@ -460,16 +505,20 @@ class ExecutiveController:
     # --- the Moore outputs -----------------------------------------------------------------
     def substate(self) -> str:
         mode = self.exe.mode
-        if mode is Mode.FAILSAFE and Supervised.ANGLE in self.lost:
-            return 'ANGLE_LOST'
-        if mode is Mode.FAILSAFE and Supervised.LOOPING in self.lost:
-            return 'LOOP_LOST'
-        if mode in (Mode.LANDING, Mode.FAILSAFE) and Supervised.HEIGHT in self.lost:
-            return 'HEIGHT_LOST'
+        lost = self.lost
+        if mode is not Mode.LANDED:
+            if Supervised.ANGLE in lost:
+                return 'ANGLE_LOST'
+            if mode is Mode.FAILSAFE and Supervised.LOOPING in lost:
+                return 'LOOP_LOST'
+            if Supervised.HEIGHT in lost:
+                return 'HEIGHT_LOST'
+            if Supervised.NAVIGATION in lost and (
+                    mode in (Mode.FLY_BY_WIRE, Mode.TRAJECTORY) or
+                    (mode is Mode.POSITION and self.pos_hold)):
+                return 'NAVIGATION_LOST'
         if mode in (Mode.POSITION, Mode.LANDING) and self.degraded():
             return 'DEGRADED'
-        if mode is Mode.POSITION and self.pos_hold and Supervised.NAVIGATION in self.lost:
-            return 'NAVIGATION_LOST'       # the hold of a lost navigation layer, named
         if mode is Mode.POSITION:
             return 'HOLD' if self.pos_hold else self.seq.substate.value
         if mode is Mode.FLY_BY_WIRE:
@@ -487,13 +536,10 @@ class ExecutiveController:
         return self.exe.mode.value + (f'{SUBSTATE_SEP}{sub}' if sub else '')
 
     def enables(self) -> Dict[str, bool]:
-        """``<layer>/enable`` of the current mode (and looping sub-state); a lost layer is
-        disabled (it is re-enabled when it is back)."""
-        out = self._mode_enables()
-        for node in self.lost:
-            if node.value in out:
-                out[node.value] = False
-        return out
+        """``<layer>/enable`` of the current mode (and looping sub-state). A lost layer keeps
+        its enable: one that was only late resumes at once, a restarted process starts from
+        the current state (its first odom) with the executive's current reference."""
+        return self._mode_enables()
 
     def _mode_enables(self) -> Dict[str, bool]:
         mode = self.exe.mode
@@ -561,12 +607,17 @@ class ExecutiveController:
             self._diag('ERROR', 'supervision', 'position layer not back within '
                        f'{self.cfg.degraded_land_after_s:g} s: landing')
             self.request(Event.LAND, t_s)
-        if self.exe.mode is Mode.FAILSAFE:
+        self._confirm_losses(t_s)
+        mode = self.exe.mode
+        nav_held = Supervised.NAVIGATION in self.lost and \
+            Supervised.NAVIGATION not in self.confirmed and \
+            mode in (Mode.FLY_BY_WIRE, Mode.TRAJECTORY)
+        if mode is Mode.FAILSAFE:
             self._failsafe_outputs(t_s)
-        elif self.degraded() and self.fresh:
+        elif (self.degraded() or nav_held) and self.fresh:
             self._brake_level()
-        if Supervised.HEIGHT in self.lost and self.exe.mode is not Mode.LANDED and self.fresh:
-            self._descent_collective()
+        if Supervised.HEIGHT in self.lost and mode is not Mode.LANDED and self.fresh:
+            self._descent_collective(hold=Supervised.HEIGHT not in self.confirmed)
 
     def _sequence(self) -> None:
         o = self.state
@@ -638,18 +689,19 @@ class ExecutiveController:
         self._emit('attitude_cmd', (roll, pitch, self.failsafe_yaw
                                     if self.exe.mode is Mode.FAILSAFE else ryaw))
 
-    def _descent_collective(self) -> None:
-        """The height layer is lost: the executive's collective from the vehicle model, a
-        controlled descent, T = m g (1 + k (v_z,ref - v_z)), clamped to [0.6, 1.4] m g
-        (v_z,ref = -land_rate, -0.2 m/s below 0.5 m), 0.7 m g below 0.25 m."""
+    def _descent_collective(self, hold: bool = False) -> None:
+        """The height layer is lost: the executive's collective from the vehicle model,
+        T = m g (1 + k (v_z,ref - v_z)), clamped to [0.6, 1.4] m g. While the loss is not
+        confirmed (``hold``) v_z,ref = 0: the altitude is held; then a controlled descent,
+        v_z,ref = -land_rate (-0.2 m/s below 0.5 m), 0.7 m g below 0.25 m."""
         o = self.state
         z = float(o.position_m[2])
-        if z < 0.25:
+        if not hold and z < 0.25:
             # the last quarter metre: 0.7 m g settles it on the ground (the ground effect
             # would otherwise hold it hovering there; the touch-down is < 1 m/s)
             self._emit('thrust_cmd', 0.7 * self.cfg.weight_n)
             return
-        vz_ref = -self.cfg.land_rate_m_s if z > 0.5 else -0.2
+        vz_ref = 0.0 if hold else (-self.cfg.land_rate_m_s if z > 0.5 else -0.2)
         k = self.cfg.descent_gain_per_m_s
         f = 1.0 + k * (vz_ref - float(o.velocity_m_s[2]))
         self._emit('thrust_cmd', self.cfg.weight_n * min(1.4, max(0.6, f)))

@@ -99,21 +99,22 @@ class StreamLimits:
 
 
 #: Per stream. The 100 Hz streams (odom, thrust_cmd, attitude_cmd; QoS deadline 50 ms): lost
-#: after 80 ms of sim time (and 50 ms of wall time), or 150 ms of wall time with >= 20 ms of
-#: sim. motor_cmd (500 Hz: the angle layer, the looping node in a flip; deadline 10 ms): after
-#: 60 ms of sim (and 50 ms wall), or 150 ms of wall with >= 6 ms of sim (a dead angle layer
-#: slows the lockstepped plant to one 2 ms frame per 20 ms of wall time). Checked every 20 ms
-#: (the executive's tick, and a wall-clock timer), a loss is found within 100 ms of sim time
-#: and 170 ms of wall time at a real-time factor up to 1.6 (above, the 50 ms wall lag rules:
-#: 150 ms of sim at 3x). The hot-standby angle layer takes command after 30 ms of wall time
+#: after 60 ms of sim time (six samples, and 50 ms of wall time), or 180 ms of wall time with
+#: >= 20 ms of sim. motor_cmd (500 Hz: the angle layer, the looping node in a flip; deadline
+#: 10 ms): after 50 ms of sim (and 50 ms wall), or 180 ms of wall with >= 6 ms of sim (a dead
+#: angle layer slows the lockstepped plant to one 2 ms frame per 20 ms of wall time). Checked
+#: every 10 ms of wall time and on every executive tick, a loss is found within 100 ms of sim
+#: time (the limit, the last sample's period, the check's) and 200 ms of wall time at real time
+#: (at a real-time factor of 3 the 50 ms wall lag rules: 150 ms of sim). The hot-standby angle
+#: layer takes command after 20 ms (sim) or 30 ms (wall) without the primary's commands
 #: (quad_control/angle_node.py), before the executive would call the angle layer lost.
 STREAM_LIMITS: Dict[Supervised, StreamLimits] = {
-    Supervised.PLANT: StreamLimits(0.08, 0.05, 0.15, 0.02),
-    Supervised.ANGLE: StreamLimits(0.06, 0.05, 0.15, 0.006),
-    Supervised.HEIGHT: StreamLimits(0.08, 0.05, 0.15, 0.02),
-    Supervised.POSITION: StreamLimits(0.08, 0.05, 0.15, 0.02),
-    Supervised.NAVIGATION: StreamLimits(0.08, 0.05, 0.15, 0.02),
-    Supervised.LOOPING: StreamLimits(0.06, 0.05, 0.15, 0.006),
+    Supervised.PLANT: StreamLimits(0.06, 0.05, 0.18, 0.02),
+    Supervised.ANGLE: StreamLimits(0.05, 0.05, 0.18, 0.006),
+    Supervised.HEIGHT: StreamLimits(0.06, 0.05, 0.18, 0.02),
+    Supervised.POSITION: StreamLimits(0.06, 0.05, 0.18, 0.02),
+    Supervised.NAVIGATION: StreamLimits(0.06, 0.05, 0.18, 0.02),
+    Supervised.LOOPING: StreamLimits(0.05, 0.05, 0.18, 0.006),
 }
 
 
@@ -212,3 +213,33 @@ class StreamMonitor:
 
     def lost(self) -> List[Supervised]:
         return [n for n, st in self.streams.items() if st.lost]
+
+
+#: What each response does, in words (docs/executive.md carries this table, checked by a test).
+RESPONSE_TEXT = {
+    Response.REPORT: 'report (not in use in this mode)',
+    Response.HOLD_POSITION: 'brake level at once; confirmed: POSITION hold here',
+    Response.LEVEL_HOLD: 'brake level at once (DEGRADED), height held; confirmed: hold here, '
+                         'land after 10 s',
+    Response.DESCENT_COLLECTIVE: 'executive collective holds the altitude; confirmed: '
+                                 'controlled descent, LANDED',
+    Response.STANDBY: 'the standby commands (no loss seen); without one, confirmed: FAILSAFE',
+    Response.STALE_STATE: 'report; confirmed (or odom stale): FAILSAFE',
+    Response.ABORT_FLIP: 'FAILSAFE at once, the angle layer levels first',
+}
+
+
+def fault_table_markdown() -> str:
+    """FAULT_TABLE as a markdown table: a row per supervised node, a column per mode."""
+    modes = list(Mode)
+    lines = ['| lost \\ mode | ' + ' | '.join(m.value for m in modes) + ' |',
+             '|---|' + '---|' * len(modes)]
+    for node in Supervised:
+        lines.append(f'| {node.value} | ' + ' | '.join(
+            FAULT_TABLE[(node, m)].value for m in modes) + ' |')
+    lines.append('')
+    lines.append('| response | what the executive does |')
+    lines.append('|---|---|')
+    for r in Response:
+        lines.append(f'| {r.value} | {RESPONSE_TEXT[r]} |')
+    return '\n'.join(lines)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import math
 from typing import Optional, Sequence
 
-__all__ = ['StateBounds', 'STATE_BOUNDS', 'check_state']
+__all__ = ['StateBounds', 'STATE_BOUNDS', 'check_state', 'check_stamp', 'STAMP_TOLERANCE_S']
 
 
 @dataclass(frozen=True)
@@ -67,3 +67,22 @@ def check_state(position_m: Optional[Sequence[float]] = None,
         if max(abs(x) for x in w) > bounds.rate_rad_s:
             raise ValueError(f'angular velocity {w} beyond the {bounds.rate_rad_s:g} rad/s '
                              'plausibility bound')
+
+
+#: a state message stamped farther than this from the receiver's clock is not a current state
+#: [s] (generous: a node on a loaded machine may lag its clock by a few hundred ms)
+STAMP_TOLERANCE_S = 2.0
+
+
+def check_stamp(stamp_s: float, now_s: float, tolerance_s: float = STAMP_TOLERANCE_S) -> None:
+    """Refuse a state stamped far from the receiver's clock (both sim time) [s]. A receiver
+    without a clock yet (now_s == 0: no /clock received) checks nothing.
+
+    Raises:
+        ValueError: naming the offset.
+    """
+    if now_s <= 0.0:
+        return
+    if not math.isfinite(stamp_s) or abs(stamp_s - now_s) > tolerance_s:
+        raise ValueError(f'stamp {stamp_s:.3f} s is {stamp_s - now_s:+.3g} s from the clock '
+                         f'({now_s:.3f} s; tolerance {tolerance_s:g} s)')

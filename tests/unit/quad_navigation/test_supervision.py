@@ -154,7 +154,13 @@ def test_position_not_back_lands_after_the_timeout():
 def test_height_lost_gives_a_controlled_descent():
     m, b = _fly('height')
     assert m.losses[0][1] == 'height' and m.losses[0][0] - 5.0 <= 0.1
-    assert _labels(m) == ['POSITION:HOLD', 'LANDING:HEIGHT_LOST', 'LANDED']
+    # held at once (the collective), confirmed after loss_confirm_s: the controlled descent
+    assert _labels(m) == ['POSITION:HOLD', 'POSITION:HEIGHT_LOST', 'LANDING:HEIGHT_LOST',
+                          'LANDED']
+    t_hold, t_land = [t for t, label in m.mode_labels if 'HEIGHT_LOST' in label]
+    assert t_land - t_hold == pytest.approx(0.5, abs=0.03)
+    j = (b.t_s >= t_hold) & (b.t_s < t_land)
+    assert np.ptp(b.position_m[j, 2]) < 0.05                 # the hold holds
     _safe(b)
     assert b.position_m[-1, 2] < 0.05
 
@@ -164,7 +170,8 @@ def test_navigation_lost_in_fly_by_wire_holds_the_position():
     m, b = _fly('navigation', joystick=lambda t: StickInput(x=0.5) if 2.0 <= t < 30 else None,
                 t_end=15.0)
     assert m.losses[0][1] == 'navigation'
-    assert _labels(m) == ['POSITION:HOLD', 'FLY_BY_WIRE:ACTIVE', 'POSITION:NAVIGATION_LOST']
+    assert _labels(m) == ['POSITION:HOLD', 'FLY_BY_WIRE:ACTIVE', 'FLY_BY_WIRE:NAVIGATION_LOST',
+                          'POSITION:NAVIGATION_LOST']
     p = b.position_m
     j = b.t_s >= 10.0
     assert np.max(np.linalg.norm(p[j] - p[-1], axis=1)) < 0.05      # stopped and held
@@ -200,3 +207,24 @@ def test_executive_restarted_mid_air_holds_where_the_vehicle_is():
     assert np.max(np.linalg.norm(b.position_m[j] - p5, axis=1)) < 0.3   # held where it was
     assert np.max(np.abs(b.position_m[b.t_s >= 1.0, 2] - 3.0)) < 0.3
     _safe(b, 1.0)
+
+
+def test_a_node_only_late_resumes_without_the_full_response():
+    """A stream missing for less than loss_confirm_s (a node answering late on a loaded
+    machine): the executive holds the collective meanwhile and the mission is not touched."""
+    m, b = _fly('height', restart=5.3, t_end=8.0)
+    assert m.losses and m.losses[0][1] == 'height'
+    labels = _labels(m)
+    assert labels == ['POSITION:HOLD', 'POSITION:HEIGHT_LOST', 'POSITION:HOLD'], labels
+    j = b.t_s >= 5.0
+    assert np.max(np.abs(b.position_m[j, 2] - 3.0)) < 0.05
+
+
+def test_docs_carry_the_fault_table_as_the_code_has_it():
+    from pathlib import Path
+    from quad_navigation.core.supervision import fault_table_markdown
+    doc = (Path(__file__).resolve().parents[3] / 'docs' / 'executive.md').read_text()
+    start = doc.index('checks it -->\n') + len('checks it -->\n')
+    end = doc.index('\n<!-- end of the fault table -->')
+    assert doc[start:end] == fault_table_markdown(), \
+        'docs/executive.md: regenerate the fault table (fault_table_markdown())'
