@@ -53,6 +53,8 @@ class DiagnosticsReporter:
         if now - last < period_s:
             self._throttle[key] = (last, folded + 1)
             return
+        if len(self._throttle) >= 256:      # bounded under a fuzz of distinct keys
+            self._throttle.clear()
         self._throttle[key] = (now, 0)
         self.report(level, message, name=name, suppressed=folded, **values)
 

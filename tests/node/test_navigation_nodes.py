@@ -265,7 +265,7 @@ def test_stale_odom_gives_last_resort_failsafe(node_logs, ros_env):
                     if with_odom:
                         m = Odometry()
                         m.header.stamp = ns_to_stamp(t_ns[0])
-                        m.pose.pose.position.z = 2.0
+                        m.pose.pose.position.z = 0.0     # on the ground: starts LANDED
                         m.pose.pose.orientation = quat_to_msg((1.0, 0.0, 0.0, 0.0))
                         odom.publish(m)
                     probe.spin_for(0.005)

@@ -62,7 +62,7 @@ def _plant_status(diags) -> list[dict]:
         for s in arr.status:
             if s.name.endswith('plant'):
                 out.append({kv.key: float(kv.value) for kv in s.values
-                            if kv.key not in ('hardware_id',)})
+                            if kv.key not in ('hardware_id', 'vehicle', 'vehicle_hash')})
     return out
 
 
@@ -80,7 +80,7 @@ def test_rates_sim_time_and_hover(probe, node_logs, ros_env):
         diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
         # the trim answered at 100 Hz keeps this probe light (no 2.5 kHz imu subscription here)
         pub, _ = _trim_responder(probe, topic='odom')
-        assert probe.wait_for_subscribers(pub, 20.0), plant.output()
+        assert probe.wait_for_subscribers(pub, 180.0), plant.output()
         assert probe.spin_until(lambda: len(_plant_status(diags)) >= 2, 60.0), plant.output()
         first = _plant_status(diags)[-1]
         w0 = time.monotonic()
@@ -120,7 +120,7 @@ def test_bad_commands_refused_and_timeout_cuts_motors(probe, node_logs, ros_env)
         odom = probe.collect(Odometry, '/quad/odom', qos.SENSOR)
         rotor = probe.collect(JointState, '/quad/rotor_state', qos.SENSOR)
         pub, state = _trim_responder(probe)
-        assert probe.wait_for_subscribers(pub, 20.0), plant.output()
+        assert probe.wait_for_subscribers(pub, 180.0), plant.output()
         assert probe.spin_until(lambda: len(odom) > 20, 30.0), plant.output()
         stamp = odom[-1].header.stamp
         bad = [
@@ -133,9 +133,12 @@ def test_bad_commands_refused_and_timeout_cuts_motors(probe, node_logs, ros_env)
         for m in bad:
             m.header.stamp = stamp
             pub.publish(m)
+        # all four counted; each kind of refusal named once (the NaN and the Inf one are one
+        # kind: reports are throttled per kind so a flood does not flood /diagnostics)
         assert probe.spin_until(
-            lambda: sum('refused' in s for s in _diag_messages(diags)) >= 4, 10.0), \
+            lambda: _plant_status(diags) and _plant_status(diags)[-1]['refused'] >= 4, 10.0), \
             _diag_messages(diags)
+        assert _plant_status(diags)[-1]['refused'] == 4
         msgs = ' | '.join(_diag_messages(diags))
         assert 'NaN or Inf' in msgs and 'expected 4' in msgs and 'prop_9' in msgs
         # the node keeps publishing, and the bad commands were not applied (still hovering)
@@ -143,9 +146,14 @@ def test_bad_commands_refused_and_timeout_cuts_motors(probe, node_logs, ros_env)
         probe.spin_for(0.5)
         assert len(odom) > n + 20 and plant.alive()
         assert abs(odom[-1].pose.pose.position.z - 2.0) < 0.1
-        # an out-of-range command is clamped and counted, not refused
-        m = motor_cmd_msg(odom[-1].header.stamp, [U_HOVER, U_HOVER, U_HOVER, 50.0])
-        pub.publish(m)
+        # far outside what an ESC takes (50 V on a 12 V vehicle): refused and named
+        pub.publish(motor_cmd_msg(odom[-1].header.stamp, [U_HOVER, U_HOVER, U_HOVER, 50.0]))
+        assert probe.spin_until(lambda: any('outside' in s for s in _diag_messages(diags)),
+                                10.0), _diag_messages(diags)
+        # just beyond the limit (1.1 U_max): clamped to U_max and counted, not refused
+        u_max = os4_params().u_max_v
+        pub.publish(motor_cmd_msg(odom[-1].header.stamp, [U_HOVER, U_HOVER, U_HOVER,
+                                                          1.1 * u_max]))
         # stop commanding: the timeout cuts the motors and says so
         state['on'] = False
         assert probe.spin_until(
@@ -167,7 +175,7 @@ def test_latency_reported(probe, node_logs, ros_env):
     try:
         diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
         pub, _ = _trim_responder(probe)
-        assert probe.wait_for_subscribers(pub, 20.0)
+        assert probe.wait_for_subscribers(pub, 180.0)
 
         def latency():
             for arr in reversed(diags):

@@ -75,11 +75,16 @@ def test_first_run_on_a_fresh_copy_with_cold_caches(tmp_path, ros_env):
     # the caches really were cold: the kernel was compiled and the design derived, here
     assert any((tmp_path / 'numba_cache').rglob('*.nbi')), 'numba wrote no cache'
     assert list((tmp_path / 'design_cache').glob('design_*.pkl')), 'no design was cached'
-    assert 'configuring 7 managed nodes' in out
+    # every managed node of the graph file (the flight nodes and the standby angle layer)
+    from quad_msgs_tools.graph import is_managed, load_graph
+    n_managed = sum(is_managed(n['module'])
+                    for n in load_graph(copy / 'ros2_ws' / 'config' / 'graph.yaml')['nodes'])
+    assert n_managed >= 8, n_managed
+    assert f'configuring {n_managed} managed nodes' in out
     assert 'designing the controllers' in (run_dir / 'angle_controller.log').read_text() + \
         (run_dir / 'height_controller.log').read_text() + \
         (run_dir / 'position_controller.log').read_text() + (run_dir / 'looping.log').read_text()
-    assert 'all 7 managed nodes active' in out and 'sim time starts' in out
+    assert f'all {n_managed} managed nodes active' in out and 'sim time starts' in out
     _check_flight(run_dir, out)
     assert not [n for n, p in pids_started(out).items() if alive(p)], out
 
