@@ -238,7 +238,7 @@ class AngleControllerNode(LayerNode):
             q = quat_from_msg(msg.orientation)
             w = (msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z)
             check_state(rate_rad_s=w)
-            check_stamp(stamp_to_ns(msg.header.stamp) * 1e-9, self.now_s())
+            check_stamp(stamp_to_ns(msg.header.stamp) * 1e-9, self.stamp_now_s())
         except ValueError as exc:
             self.refuse('imu', str(exc))
             return

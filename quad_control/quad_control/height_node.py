@@ -84,7 +84,7 @@ class HeightControllerNode(LayerNode):
             p = msg.pose.pose.position
             v_w = world_velocity(msg, q)
             check_state(position_m=(p.x, p.y, p.z), velocity_m_s=v_w)
-            check_stamp(stamp_to_ns(msg.header.stamp) * 1e-9, self.now_s())
+            check_stamp(stamp_to_ns(msg.header.stamp) * 1e-9, self.stamp_now_s())
             vz = float(v_w[2])
         except ValueError as exc:
             self.refuse('odom', str(exc))

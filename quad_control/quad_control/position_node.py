@@ -67,7 +67,7 @@ class PositionControllerNode(LayerNode):
             q = quat_from_msg(msg.pose.pose.orientation)
             p = msg.pose.pose.position
             check_state(position_m=(p.x, p.y, p.z))
-            check_stamp(stamp_to_ns(msg.header.stamp) * 1e-9, self.now_s())
+            check_stamp(stamp_to_ns(msg.header.stamp) * 1e-9, self.stamp_now_s())
             x, y = float(p.x), float(p.y)
         except ValueError as exc:
             self.refuse('odom', str(exc))

@@ -6,6 +6,7 @@
 may come at any rate (a fuzzer, a broken device): at most one status per name and period of
 wall time, carrying how many were folded into it.
 """
+import re
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -28,7 +29,7 @@ class DiagnosticsReporter:
         self._hw = hardware_id
         self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, qos.DIAGNOSTICS)
         self._periodic: dict[str, DiagnosticStatus] = {}
-        self._throttle: dict[str, tuple[float, int]] = {}   # name -> (last wall s, folded)
+        self._throttle: dict[str, tuple[float, int, int]] = {}  # key -> (window start, sent, folded)
 
     def _status(self, level, message: str, name: str | None, values: dict) -> DiagnosticStatus:
         return DiagnosticStatus(
@@ -44,18 +45,22 @@ class DiagnosticsReporter:
         self._pub.publish(arr)
 
     def report_throttled(self, level, message: str, name: str, period_s: float = 0.5,
-                         key: str | None = None, **values) -> None:
-        """``report``, at most once per ``period_s`` (wall) for ``key`` (default: ``name``);
-        the reports folded in since the last one are counted in ``suppressed``."""
+                         key: str | None = None, burst: int = 5, **values) -> None:
+        """``report``, at most ``burst`` times per ``period_s`` (wall) for ``key`` (default:
+        ``name`` and the kind of message, i.e. the message with its numbers and bracketed parts
+        stripped): a few bad messages are each reported, a flood of one kind is not; the
+        reports folded in since the last one sent are counted in ``suppressed``."""
         now = time.monotonic()
-        key = name if key is None else key
-        last, folded = self._throttle.get(key, (-1e9, 0))
-        if now - last < period_s:
-            self._throttle[key] = (last, folded + 1)
+        key = f'{name}:{message_kind(message)}' if key is None else key
+        start, sent, folded = self._throttle.get(key, (-1e9, 0, 0))
+        if now - start >= period_s:
+            start, sent = now, 0
+        if sent >= burst:
+            self._throttle[key] = (start, sent, folded + 1)
             return
-        if len(self._throttle) >= 256:      # bounded under a fuzz of distinct keys
-            self._throttle.clear()
-        self._throttle[key] = (now, 0)
+        if key not in self._throttle and len(self._throttle) >= 256:
+            self._throttle.clear()          # bounded under a fuzz of distinct keys
+        self._throttle[key] = (start, sent + 1, 0)
         self.report(level, message, name=name, suppressed=folded, **values)
 
     def set_status(self, key: str, level, message: str, **values) -> None:
@@ -69,6 +74,15 @@ class DiagnosticsReporter:
         arr = DiagnosticArray(status=list(self._periodic.values()))
         arr.header.stamp = self._node.get_clock().now().to_msg()
         self._pub.publish(arr)
+
+
+def message_kind(message: str) -> str:
+    """A message with its values stripped ('voltages [50.0] outside [-0.5, 15] V' ->
+    'voltages '): the throttling key of one kind of report."""
+    return _VALUES.sub('', message)[:48]
+
+
+_VALUES = re.compile(r'[\[(].*|[-+]?\d[\d.e+-]*')
 
 
 def _fmt(v) -> str:

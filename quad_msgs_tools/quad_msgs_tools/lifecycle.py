@@ -137,6 +137,15 @@ class ManagedNode(LifecycleNode):
         """The node's clock (sim time in the graph) [s]."""
         return self.get_clock().now().nanoseconds * 1e-9
 
+    def stamp_now_s(self) -> float:
+        """The clock a state's stamp is checked against: sim time when the node runs on it
+        (the plant stamps with sim time), else 0.0 (a node on the wall clock has nothing to
+        compare a sim stamp with; check_stamp then checks nothing) [s]."""
+        clock = self.get_clock()
+        if not getattr(clock, 'ros_time_is_active', False):
+            return 0.0
+        return clock.now().nanoseconds * 1e-9
+
     def sub(self, msg_type, topic: str, callback: Callable, qos_profile, **kwargs):
         """A subscription whose callback runs only while the node is active.
 

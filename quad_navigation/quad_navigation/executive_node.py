@@ -373,7 +373,7 @@ class ExecutiveNode(ManagedNode):
     # --- inputs ----------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
         try:
-            o = parse_odom(msg, self.now_s())
+            o = parse_odom(msg, self.stamp_now_s())
         except ValueError as exc:
             self.diag.report_throttled(DiagnosticStatus.ERROR, f'odom refused: {exc}',
                                        name='odom')

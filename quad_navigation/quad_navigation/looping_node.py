@@ -143,7 +143,7 @@ class LoopingNode(ManagedNode):
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
-            self.odom = parse_odom(msg, self.now_s())
+            self.odom = parse_odom(msg, self.stamp_now_s())
         except ValueError as exc:
             self.diag.report_throttled(DiagnosticStatus.ERROR, f'odom refused: {exc}',
                                        name='odom')
@@ -179,7 +179,7 @@ class LoopingNode(ManagedNode):
             q = quat_from_msg(msg.orientation)
             w = msg.angular_velocity
             check_state(rate_rad_s=(w.x, w.y, w.z))
-            check_stamp(t, self.now_s())
+            check_stamp(t, self.stamp_now_s())
         except ValueError as exc:
             self.diag.report_throttled(DiagnosticStatus.ERROR, f'imu refused: {exc}',
                                        name='imu')

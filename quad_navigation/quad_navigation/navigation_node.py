@@ -217,7 +217,7 @@ class NavigationNode(ManagedNode):
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
-            o = parse_odom(msg, self.now_s())
+            o = parse_odom(msg, self.stamp_now_s())
         except ValueError as exc:
             self.nav.refuse('odom', str(exc))
             self._apply()

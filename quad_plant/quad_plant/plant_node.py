@@ -49,7 +49,6 @@ exit code 0.
 from collections import deque
 import dataclasses
 import math
-import re
 import time
 
 import numpy as np
@@ -227,12 +226,9 @@ class PlantSim(ManagedNode):
                                  f'{1.25 * u_max:g}] V')
         except ValueError as exc:
             self.counts['refused'] += 1
-            # throttled per kind of refusal (numbers and lists stripped), so each distinct
-            # reason reaches /diagnostics and a flood of one kind does not
-            kind = re.sub(r'[\[(].*|[-+\d.]+', '', str(exc))[:40]
+            # throttled per kind of refusal: each distinct reason reaches /diagnostics
             self.diag.report_throttled(DiagnosticStatus.ERROR, f'motor_cmd refused: {exc}',
-                                       name='motor_cmd', key=f'motor_cmd:{kind}',
-                                       refused=self.counts['refused'])
+                                       name='motor_cmd', refused=self.counts['refused'])
             return
         if np.any(u < 0.0) or np.any(u > u_max):
             self.counts['clamped'] += 1

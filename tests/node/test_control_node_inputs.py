@@ -28,6 +28,7 @@ from quad_plant.core.trim import hover_trim
 
 U_HOVER = hover_trim(os4_params()).voltage_v
 HOVER_N = os4_params().mass_kg * os4_params().gravity_m_s2
+U_MAX = os4_params().u_max_v
 
 
 def _node(module, name, node_logs, ros_env, **params):
@@ -100,13 +101,25 @@ def test_angle_node_trim_refusals_and_stale_references(node_logs, ros_env):
             bad_att.quaternion.x = math.nan
             for m in (bad_att, attitude(math.radians(60.0)), attitude(0.0, math.radians(-45.0))):
                 att.publish(m)
-            for fz in (math.nan, -1.0, 400.0, math.inf):
+            for fz in (math.nan, -1.0, math.inf):
                 thrust.publish(force(fz))
-            assert probe.spin_until(lambda: len(_diag(diags, 'refused')) >= n_ref + 7, 20.0), \
+            assert probe.spin_until(lambda: len(_diag(diags, 'refused')) >= n_ref + 6, 20.0), \
                 _diag(diags, 'refused')
             msgs = _diag(diags, 'refused')[n_ref:]
             assert sum('attitude_cmd refused' in m for m in msgs) == 3, msgs
-            assert sum('thrust_cmd refused' in m for m in msgs) == 4, msgs
+            assert sum('thrust_cmd refused' in m for m in msgs) == 3, msgs
+            frames(0.1)
+            np.testing.assert_allclose(u(), good, atol=1e-6)
+            # more than the four rotors can give (400 N, ~80x hover): clamped to 4 T(U_max),
+            # not refused: the motors go to (and stay within) the supply limit
+            thrust.publish(force(400.0))
+            probe.spin_for(0.2)
+            frames(0.1)
+            high = u()
+            assert high.max() <= U_MAX + 1e-6 and high.mean() > good.mean() + 1.0, high
+            assert not [m for m in _diag(diags, 'refused')[n_ref:] if '400' in m]
+            thrust.publish(force(6.0))         # the valid command again, held when stale
+            probe.spin_for(0.2)
             frames(0.1)
             np.testing.assert_allclose(u(), good, atol=1e-6)
             # stale: no reference for > reference_timeout_s of sim time -> WARN, still held

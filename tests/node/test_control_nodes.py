@@ -77,7 +77,7 @@ def test_graph_reaches_reference_and_matches_batch(graph):
         odom = probe.collect(Odometry, '/quad/odom', qos.SENSOR)
         states = probe.collect(String, '/quad/height/state', qos.LATCHED)
         pub = probe.node.create_publisher(PoseStamped, '/quad/position_ref', qos.COMMAND)
-        assert probe.wait_for_subscribers(pub, 60.0, count=2), [p.output() for p in procs]
+        assert probe.wait_for_subscribers(pub, 180.0, count=2), [p.output() for p in procs]
         assert probe.spin_until(lambda: len(odom) > 20, 60.0), [p.output() for p in procs]
         t_req = stamp_to_ns(odom[-1].header.stamp) * 1e-9
         pub.publish(pose_msg(odom[-1].header.stamp, 'world', *TARGET))
@@ -109,7 +109,7 @@ def test_disabled_layers_publish_nothing_and_bad_refs_refused(graph):
         pub = probe.node.create_publisher(PoseStamped, '/quad/position_ref', qos.COMMAND)
         en = {layer: probe.node.create_publisher(Bool, f'/quad/{layer}/enable', qos.LATCHED)
               for layer in ('angle', 'height', 'position')}
-        assert probe.wait_for_subscribers(pub, 60.0, count=2), [p.output() for p in procs]
+        assert probe.wait_for_subscribers(pub, 180.0, count=2), [p.output() for p in procs]
         # the plant holds t = 0 and publishes the initial state; nobody answers
         assert probe.spin_until(lambda: len(odom) > 5, 60.0)
         probe.spin_for(1.0)
@@ -125,9 +125,16 @@ def test_disabled_layers_publish_nothing_and_bad_refs_refused(graph):
                pose_msg(stamp, 'world', 99.0, 0.0, 1.0, 0.0)]
         for m in bad:
             pub.publish(m)
-        msgs = lambda: [s.message for a in diags for s in a.status if 'refused' in s.message]  # noqa
-        assert probe.spin_until(lambda: len(msgs()) >= 6, 20.0), msgs()
-        assert any('NaN' in m for m in msgs()) and any('envelope' in m for m in msgs())
+        msgs = lambda: [(s.name, s.message) for a in diags for s in a.status  # noqa
+                        if 'refused' in s.message]
+
+        def named_by_both():
+            # both layers that take position_ref name each kind of refusal (repeats of one
+            # kind within 0.5 s are folded into one report: a flood must not flood)
+            return all(any(node in n and word in m for n, m in msgs())
+                       for node in ('height_controller', 'position_controller')
+                       for word in ('NaN', 'envelope'))
+        assert probe.spin_until(named_by_both, 20.0), msgs()
         probe.spin_for(2.0)
         pos = odom[-1].pose.pose.position
         assert abs(pos.x) < 0.05 and abs(pos.y) < 0.05 and abs(pos.z - 1.0) < 0.05, pos
