@@ -33,7 +33,10 @@ Parameters (ros2_ws/config/plant.yaml; all read-only after start)
     imu_rate_hz, odom_rate_hz, clock_period_s
     command_timeout_s            no motor_cmd for this long (sim time) -> motors off
     lockstep, lockstep_timeout_s after each imu frame, wait (bounded, wall time) for the motor
-                                 command computed from it before integrating on
+                                 command computed from it before integrating on; only while
+                                 a controller is in the loop (a command came during the
+                                 previous frame): a disabled angle layer (landed) costs one
+                                 wait, not one per frame
     diagnostics_period_s         sim-time period of the health summary
     hold_sim_time                hold sim time at its start value (publishing the state) until
                                  set false (the graph runner releases it; released once)
@@ -176,6 +179,9 @@ class PlantSim(ManagedNode):
         self.latency_ms: deque = deque(maxlen=5000)
         self.imu_wall: dict[int, float] = {}
         self.awaiting_stamp: int | None = None
+        # a motor_cmd arrived since the last imu frame: a controller is in the loop, so the
+        # next frame waits for its answer (lockstep)
+        self.commanded_since_imu = False
         self.min_callbacks_per_frame = max(self.min_callbacks_per_frame,
                                            int(v['min_callbacks_per_frame']))
         self.sim_started = False
@@ -236,6 +242,7 @@ class PlantSim(ManagedNode):
         self.voltages = u
         self.counts['commands'] += 1
         self.last_cmd_step = self.step_count
+        self.commanded_since_imu = True
         if self.timed_out and self.counts['commands'] > 0:
             if self.counts['timeouts'] > 0:
                 self.diag.report(DiagnosticStatus.OK, 'motor_cmd resumed', name='motor_cmd')
@@ -303,8 +310,9 @@ class PlantSim(ManagedNode):
                 if self.step_count % self.steps_per_diag == 0:
                     self._publish_health()
             self._publish_imu()
-            if lockstep and not self.timed_out:
+            if lockstep and not self.timed_out and self.commanded_since_imu:
                 self.awaiting_stamp = self.t_ns
+            self.commanded_since_imu = False
             # serve callbacks until this frame's wall deadline (and the lockstep reply)
             deadline = wall0 + self.step_count * self.dt_s / self.rtf
             behind = time.monotonic() - deadline

@@ -88,8 +88,10 @@ def test_hand_start_with_a_bad_parameter_exits_2_naming_it(node_logs, ros_env):
     assert "ERROR: parameter 'state_timeout_s'" in p.output()
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture
 def managed_graph(tmp_path_factory):
+    # function scope: a failed test must not leave its seven nodes (same names) running into
+    # the next test of this module
     import os
     logs = tmp_path_factory.mktemp('lifecycle_logs')
     env = dict(os.environ)
@@ -149,12 +151,14 @@ def test_configure_activate_deactivate_and_shutdown(managed_graph):
         toggles('height_controller', thrust, 'thrust_cmd')
         toggles('position_controller', att, 'attitude_cmd')
         # latched state on every activation
-        for name, msgs, value in (('looping', loop_state, 'DORMANT'),
-                                  ('navigation', nav_state, 'IDLE'),
-                                  ('executive', mode, 'LANDED')):
+        # the executive's start mode is its land detector's answer: the test's enabled layers
+        # may have lifted the vehicle off (then POSITION:HOLD at that pose), else LANDED
+        for name, msgs, values in (('looping', loop_state, ('DORMANT',)),
+                                   ('navigation', nav_state, ('IDLE',)),
+                                   ('executive', mode, ('LANDED', 'POSITION:HOLD'))):
             assert lifecycle_transition(probe, f'/quad/{name}', 'activate') is True
-            assert probe.spin_until(lambda m=msgs, v=value: any(x.data == v for x in m),
-                                    30.0), name
+            assert probe.spin_until(lambda m=msgs, v=values: any(x.data in v for x in m),
+                                    30.0), (name, [x.data for x in msgs])
             k = len(msgs)
             assert lifecycle_transition(probe, f'/quad/{name}', 'deactivate') is True
             assert lifecycle_transition(probe, f'/quad/{name}', 'activate') is True

@@ -143,6 +143,7 @@ class RecorderNode(Node):
         self._single_pub: dict[str, bool] = {}
         self.dropped: dict[str, int] = {}
         self.write_errors = 0
+        self.received = 0              # messages taken (the drain on stop watches it)
         self._closed = False
         self._ready_topics = sorted({self.resolve_topic_name(t) for t in p['ready_topics']
                                      if t} & set(self._wanted))
@@ -207,6 +208,7 @@ class RecorderNode(Node):
     def _on_msg(self, topic: str, data: bytes, info: dict) -> None:
         if self._closed:
             return
+        self.received += 1
         seq = info.get('publication_sequence_number') if isinstance(info, dict) else None
         if seq is not None and self._single_pub.get(topic):
             last = self._last_seq.get(topic)
@@ -285,6 +287,23 @@ def _import_type(msgtype: str):
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
+def drain(node, executor, quiet_s: float = 0.05, limit_s: float = 2.0) -> None:
+    """Record what is already queued before the bag closes: the graph stops its nodes
+    before the recorder, so the last samples they published (a backlog of a fraction of a
+    second on a loaded machine) are waiting in the readers. Spins until nothing arrives for
+    ``quiet_s`` (bounded by ``limit_s`` of wall time, for a publisher that never stops)."""
+    import time
+    t_end = time.monotonic() + limit_s
+    last_n, t_quiet = node.received, time.monotonic() + quiet_s
+    while time.monotonic() < min(t_end, t_quiet):
+        try:
+            executor.spin_once(timeout_sec=0.01)
+        except Exception:  # noqa: BLE001 - a context already going down: close what we have
+            return
+        if node.received != last_n:
+            last_n, t_quiet = node.received, time.monotonic() + quiet_s
+
+
 def main(args=None) -> None:
     """Spin until SIGINT/SIGTERM, then close the bag: exit 0 (2 on a refused parameter)."""
     import sys
@@ -301,6 +320,7 @@ def main(args=None) -> None:
         executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+        drain(node, executor)
     except ConfigError as exc:
         print(f'ERROR: {exc}', file=sys.stderr)
         code = 2
