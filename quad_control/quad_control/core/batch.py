@@ -13,6 +13,9 @@ Reference sources:
 
 - ``set_position_ref(x, y, z, yaw)``: world ENU [m], yaw [rad]; used by the height layer (z) and
   the position layer (x, y, yaw).
+- ``set_height_ref(z, vz)``: a moving height reference [m] and its rate [m/s] (layer 4's planned
+  z in TRAJECTORY, as the height node follows ``trajectory_ref``); the next
+  ``set_position_ref`` makes it a step reference again (rate 0).
 - ``set_attitude_ref(roll, pitch, yaw)``: external attitude reference (layer 4: LQT, fly-by-wire).
   It is used whenever the position layer is disabled (``disable_position=True`` does both); with
   the position layer enabled the position layer's output wins.
@@ -205,6 +208,7 @@ class BatchRunner:
         self.step_index = 0
         p = self.state
         self.position_ref = [float(p[0]), float(p[1]), float(p[2]), float(initial_yaw_rad)]
+        self.z_rate_ref = 0.0
         self.attitude_ref_ext = [0.0, 0.0, float(initial_yaw_rad)]
         self.enabled: Dict[str, bool] = {'angle': True, 'height': True, 'position': True}
         self.thrust_ext_n = self.hover_thrust_n
@@ -286,6 +290,15 @@ class BatchRunner:
         if not all(math.isfinite(v) for v in vals):
             raise ValueError('set_position_ref: non-finite reference')
         self.position_ref = vals
+        self.z_rate_ref = 0.0
+
+    def set_height_ref(self, z_m: float, vz_m_s: float = 0.0) -> None:
+        """A moving height reference [m] with its rate [m/s] (HeightAutomaton vz_ref_m_s)."""
+        z, vz = float(z_m), float(vz_m_s)
+        if not (math.isfinite(z) and math.isfinite(vz)):
+            raise ValueError('set_height_ref: non-finite reference')
+        self.position_ref[2] = z
+        self.z_rate_ref = vz
 
     def set_attitude_ref(self, roll_rad: float, pitch_rad: float, yaw_rad: float,
                          disable_position: bool = False) -> None:
@@ -351,7 +364,8 @@ class BatchRunner:
             hook(self, t)
         ref = self.position_ref
         if self.enabled['height']:
-            h = self.height.update(t, ref[2], float(s[2]), float(s[5]), eul[0], eul[1])
+            h = self.height.update(t, ref[2], float(s[2]), float(s[5]), eul[0], eul[1],
+                                   self.z_rate_ref)
             self.last_height = h
             self.thrust_cmd_n = h.thrust_n
         else:

@@ -15,6 +15,13 @@ Transitions (thresholds in :class:`HeightGains`):
   hover_dwell_s.
 - HOVER -> SETTLE when |e| > hover_exit_err_m (hysteresis 0.05 / 0.15 m).
 
+A moving reference (a planned z ramp, issue 14): :meth:`HeightAutomaton.update` takes the
+reference's rate ``vz_ref_m_s``; the damping terms then act on the speed error,
+``-K_d (zdot - zdot_ref)`` (the same in CHANGE, SETTLE and HOVER), and a reference move that comes
+with a rate (a ramp) enters SETTLE, never CHANGE: CHANGE's saturated climb is for steps; a
+planned ramp is followed by the linear law at the planned speed. ``vz_ref_m_s = 0`` (every
+step reference) gives the laws above unchanged.
+
 CHANGE law option (``change_law``): the default, :attr:`ChangeLaw.SPEED_FEEDBACK`, is the law
 above (MODEL_SPEC 6.4-6.5: the -K_dc zdot term caps the climb rate, so the motors leave the
 limit within a fraction of a second). :attr:`ChangeLaw.PURE_P` is the paper's high-gain
@@ -139,7 +146,8 @@ class HeightAutomaton:
         self._dwell_s = 0.0
 
     def update(self, t_s: float, z_ref_m: float, z_m: float, vz_m_s: float,
-               roll_rad: float = 0.0, pitch_rad: float = 0.0) -> HeightOutput:
+               roll_rad: float = 0.0, pitch_rad: float = 0.0,
+               vz_ref_m_s: float = 0.0) -> HeightOutput:
         """One tick.
 
         Args:
@@ -147,6 +155,7 @@ class HeightAutomaton:
             z_ref_m: height reference [m] (world z, up).
             z_m, vz_m_s: measured height [m] and vertical speed [m/s] (world).
             roll_rad, pitch_rad: attitude for the tilt compensation.
+            vz_ref_m_s: rate of a moving reference [m/s] (a planned ramp; 0 for a step).
 
         Returns:
             HeightOutput.
@@ -156,8 +165,12 @@ class HeightAutomaton:
         ae = abs(e)
         if self._last_ref is None or abs(z_ref_m - self._last_ref) > g.ref_change_m:
             what = 'first reference' if self._last_ref is None else 'new reference'
+            ramp = vz_ref_m_s != 0.0 and self._last_ref is not None
             self._last_ref = z_ref_m
-            if ae > g.change_exit_err_m:
+            if ramp:
+                if self.state is not HeightState.SETTLE:
+                    self._go(t_s, HeightState.SETTLE, 'reference ramp')
+            elif ae > g.change_exit_err_m:
                 self._go(t_s, HeightState.CHANGE, what)
             else:
                 self._go(t_s, HeightState.SETTLE, what + ', small error')
@@ -177,6 +190,7 @@ class HeightAutomaton:
                 self._go(t_s, HeightState.SETTLE, 'disturbance')
         st = self.state
         i_v = self.integrator_v
+        vz_m_s = vz_m_s - vz_ref_m_s      # the damping acts on the speed error
         if st is HeightState.CHANGE:
             p = g.k_p1_v_per_m * e
             if p > g.change_sat_v:

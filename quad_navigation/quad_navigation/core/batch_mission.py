@@ -138,7 +138,7 @@ def timetable_from_scenario(scenario) -> Tuple[List[TimetableEntry],
             g = e.goal
             out.append(goal(e.t_s, g.x, g.y, g.z, g.yaw_rad))
         elif e.request == 'mission':
-            pts = np.array([[w.x, w.y] for w in e.points], dtype=float)
+            pts = np.array([[w.x, w.y, w.z] for w in e.points], dtype=float)
             out.append(TimetableEntry(e.t_s, 'mission', {'waypoints': pts,
                                                          'variant': None, 'planner': {}}, **r))
         elif e.request == 'mode':
@@ -231,6 +231,10 @@ class MissionLog:
         reference_xy: (N, 2) LQT reference at this step (NaN outside TRAJECTORY).
         v_ref_body: (N, 2) fly-by-wire velocity reference (NaN outside FLY_BY_WIRE).
         throttle_applied: (N,) the throttle changed z_ref in this tick.
+        trajectory_ref: (N, 6) the instantaneous reference the navigation layer tracks, as the
+            navigation node publishes it on ``trajectory_ref``: world position (3) [m] and
+            velocity (3) [m/s] (TRAJECTORY: the plan's point; FLY_BY_WIRE: the integrated
+            velocity reference); NaN when the layer computes nothing.
         events: list of (t_s, source, what, accepted, reason).
     """
 
@@ -245,6 +249,7 @@ class MissionLog:
     v_ref_body: np.ndarray
     throttle_applied: np.ndarray
     events: List[Tuple[float, str, str, bool, str]]
+    trajectory_ref: Optional[np.ndarray] = None
 
     def event_times(self, what: str, accepted: Optional[bool] = True) -> List[float]:
         """Times of logged events named `what` (e.g. 'FLIP', 'LOOP_DONE', 'SPIN_STARTED')."""
@@ -348,6 +353,7 @@ class MissionRunner:
         self._nav_u = (math.nan, math.nan)
         self._nav_sat = False
         self._nav_ref = (math.nan, math.nan)
+        self._traj_ref = _NO_REF
         self._v_ref = (math.nan, math.nan)
         self._thr = False
         self._rows: List[tuple] = []
@@ -473,19 +479,23 @@ class MissionRunner:
         elif kind == 'mission':
             if 'plan' not in entry.data:
                 pos, _, _ = self._meas()
-                pts = [(float(x), float(y), float(pos[2])) for x, y in entry.data['waypoints']]
+                wps = np.asarray(entry.data['waypoints'], dtype=float)
+                if wps.shape[1] == 3:       # a 3-D mission (waypoint z given)
+                    pts = [tuple(float(v) for v in w) for w in wps]
+                else:                       # xy waypoints: at the held height
+                    z = float(ex.ref_or_pose()[2])
+                    pts = [(float(x), float(y), z) for x, y in wps]
                 nav = self.navigation
                 cfg = nav.cfg
                 nav.cfg = replace(cfg, variant=entry.data['variant'] or cfg.variant,
                                   **_planner_overrides(entry.data['planner']))
-                plan = nav.plan_mission(pts, pos[:2])
+                plan = nav.plan_mission(pts, pos)
                 nav.cfg = cfg
                 self._apply_navigation(t)
                 if plan is None:
                     return not entry.may_retry(t)
                 entry.data['plan'] = plan
-                path = plan.planned_path()
-                ex.set_plan(tuple(path[0]), tuple(path[-1]))
+                ex.set_plan_path(plan.planned_path_3d())
             ok, _ = ex.execute_mission(t)
             if ok:
                 self.stepper = None
@@ -634,6 +644,7 @@ class MissionRunner:
         self._nav_u = (math.nan, math.nan)
         self._nav_sat = False
         self._nav_ref = (math.nan, math.nan)
+        self._traj_ref = _NO_REF
         if self._enables['navigation'] and 'navigation' not in self.dead:
             cmd = self.navigation.update(self.executive.label(), smp)
             if cmd is not None:
@@ -642,6 +653,12 @@ class MissionRunner:
                 self._nav_sat = cmd.saturated
                 if cmd.reference_xy is not None:
                     self._nav_ref = cmd.reference_xy
+                ref = cmd.reference
+                if ref is not None:     # trajectory_ref
+                    self._traj_ref = ref.position_m + ref.velocity_m_s
+                    if self.mode is Mode.TRAJECTORY and self._enables['height']:
+                        # the height node follows trajectory_ref's z in TRAJECTORY
+                        r.set_height_ref(ref.position_m[2], ref.velocity_m_s[2])
                 if self.mode is Mode.TRAJECTORY and not self._mission_started:
                     self._mission_started = True
             self._apply_navigation(t)
@@ -657,7 +674,8 @@ class MissionRunner:
             sub = self.sequencer.substate.value
         self._rows.append((t, mode.value, sub, self.loop.automaton.state.value,
                            lo.rotation_rad if lo is not None else 0.0, self._nav_u,
-                           self._nav_sat, self._nav_ref, self._v_ref, self._thr))
+                           self._nav_sat, self._nav_ref, self._v_ref, self._thr,
+                           self._traj_ref))
 
     # -------------------------------------------------------------- public
     @property
@@ -688,7 +706,7 @@ class MissionRunner:
     def log(self) -> MissionLog:
         """Layer-4 log as numpy arrays."""
         rows = self._rows
-        cols = list(zip(*rows)) if rows else [()] * 10
+        cols = list(zip(*rows)) if rows else [()] * 11
         arr2 = (lambda c: np.array(c, dtype=float).reshape(-1, 2))
         return MissionLog(t_s=np.array(cols[0], dtype=float), mode=np.array(cols[1], dtype=object),
                           substate=np.array(cols[2], dtype=object),
@@ -697,8 +715,11 @@ class MissionRunner:
                           nav_saturated=np.array(cols[6], dtype=bool),
                           reference_xy=arr2(cols[7]), v_ref_body=arr2(cols[8]),
                           throttle_applied=np.array(cols[9], dtype=bool),
+                          trajectory_ref=np.array(cols[10], dtype=float).reshape(-1, 6),
                           events=list(self.events))
 
+
+_NO_REF = (math.nan,) * 6
 
 #: looping/state values in which the angle layer levels first (as the angle node)
 LEVEL_FIRST_STATES = ('CONTROL_ACTIVATION', 'ABORTED')

@@ -48,6 +48,8 @@ from .supervision import fault_response, Response, Supervised
 __all__ = ['ExecutiveConfig', 'ExecutiveController', 'Effect', 'VehicleSample',
            'LOOP_OPEN_LOOP', 'LOOP_CLOSED_LOOP', 'SUBSTATE_SEP']
 
+#: a planned path whose z spans more than this plans its z (3-D mission) [m]
+PLAN_Z_MOVES_M = 1e-3
 #: Separator between the mode and its sub-state on ``mode`` (e.g. POSITION:XY).
 SUBSTATE_SEP = ':'
 #: looping/state values that mean the open-loop flip has taken the motors.
@@ -163,6 +165,7 @@ class ExecutiveController:
         self.loop_state = ''
         self.plan_start: Optional[Tuple[float, float]] = None
         self.plan_end: Optional[Tuple[float, float]] = None
+        self.plan_end_z: Optional[float] = None     # a mission that plans its z: final z
         self.t_mode_s = 0.0
         self.t_last_tick: Optional[float] = None
         self.landed_since: Optional[float] = None
@@ -263,8 +266,24 @@ class ExecutiveController:
         self.height_state = value
 
     def set_plan(self, start_xy: Optional[Tuple[float, float]],
-                 end_xy: Optional[Tuple[float, float]]) -> None:
+                 end_xy: Optional[Tuple[float, float]], end_z: Optional[float] = None) -> None:
+        """The planned mission's ends (``planned_path``); ``end_z`` for a mission whose z is
+        planned (it moves): the hold after it is at that z, and a mission cancelled midway
+        holds the height the vehicle is at (not the height it started from)."""
         self.plan_start, self.plan_end = start_xy, end_xy
+        self.plan_end_z = None if end_z is None else float(end_z)
+
+    def set_plan_path(self, points_xyz) -> None:
+        """set_plan from the planned path's (K, 3) points (z NaN or constant: planar)."""
+        pts = np.asarray(points_xyz, dtype=float).reshape(-1, 3)
+        if pts.shape[0] == 0:
+            self.set_plan(None, None)
+            return
+        z = pts[:, 2]
+        moves = bool(np.all(np.isfinite(z)) and float(np.ptp(z)) > PLAN_Z_MOVES_M)
+        self.set_plan((float(pts[0, 0]), float(pts[0, 1])),
+                      (float(pts[-1, 0]), float(pts[-1, 1])),
+                      float(z[-1]) if moves else None)
 
     def set_nav_state(self, value: str, t_s: float) -> None:
         self.nav_state = value
@@ -456,6 +475,8 @@ class ExecutiveController:
         self.landed_since = None
         x, y, z, yaw = self.current_pose()
         rx, ry, rz, ryaw = self.ref_or_pose()
+        if res.source is Mode.TRAJECTORY and self.plan_end_z is not None:
+            rz = z      # a 3-D mission left midway: hold the height it is at
         act = res.action
         if act is Action.CLIMB_TO_TAKEOFF_HEIGHT:
             self.set_ref(x, y, self.cfg.takeoff_height_m, yaw)
@@ -481,7 +502,8 @@ class ExecutiveController:
             self.set_ref(rx, ry, rz, ryaw)
         elif act is Action.HOLD_FINAL_WAYPOINT:
             ex, ey = self.plan_end if self.plan_end is not None else (x, y)
-            self.hold(ex, ey, rz, ryaw)
+            ez = self.plan_end_z if self.plan_end_z is not None else rz
+            self.hold(ex, ey, ez, ryaw)
         elif act is Action.START_FLIP:
             self.preflip = (rx, ry, rz, ryaw)
         elif act is Action.RETURN_TO_PREFLIP:

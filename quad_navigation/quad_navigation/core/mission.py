@@ -35,6 +35,11 @@ from .hocook import (HoCookTrajectory, PlannerError, PolylineReference, plan_hoc
 from .lqt import (FADE_GAIN_RTOL, HOLD_S, TABLE3_P, TABLE3_Q, TABLE3_R, TILT_LIMIT_DEG, TS_S,
                   LqtPlan, plan_lqt)
 
+#: waypoints whose z spread is within this are a flat mission (planned in xy, z held) [m]
+Z_FLAT_TOL_M = 1e-6
+#: the z side of a 3-D workspace box: z is bounded by the waypoint envelope, not Table 2 [m]
+Z_UNBOUNDED_M = 1e4
+
 __all__ = [
     'MissionVariant',
     'MissionPlan',
@@ -79,6 +84,37 @@ class MissionPlan:
     waypoints: np.ndarray
     handover_step: Optional[int] = None
     workspace_m: Optional[np.ndarray] = None
+    reference_vel: Optional[np.ndarray] = None
+    reference_acc: Optional[np.ndarray] = None
+    reference_z: Optional[np.ndarray] = None
+
+    @property
+    def is_3d(self) -> bool:
+        """z is planned (the reference carries z, vz, az); False: a planar mission."""
+        return self.reference_z is not None
+
+    def reference_point(self, step: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The instantaneous reference the tracker follows at LQT step ``step``: (position,
+        velocity, acceleration), each (3,) [m, m/s, m/s^2]; z is NaN for a planar mission (the
+        height layer holds its own reference there).
+
+        Within the reference it is the sampled plan (the timed Ho-Cook point for LQT, the
+        straight-line ideal for LQT*); in the hold after it, the final point at rest.
+        """
+        m = self.reference_xy.shape[0]
+        k = min(max(int(step), 0), self.lqt.horizon)
+        pos = np.full(3, np.nan)
+        vel = np.zeros(3)
+        acc = np.zeros(3)
+        j = min(k, m - 1)
+        pos[:2] = self.reference_xy[j]
+        if self.reference_z is not None:
+            pos[2] = self.reference_z[j]
+        if k < m and self.reference_vel is not None:
+            d = self.reference_vel.shape[1]
+            vel[:d] = self.reference_vel[k]
+            acc[:d] = self.reference_acc[k]
+        return pos, vel, acc
 
     @property
     def handover_s(self) -> Optional[float]:
@@ -97,10 +133,17 @@ class MissionPlan:
 
     def planned_path(self) -> np.ndarray:
         """(K, 2) path to show the operator (`planned_path`): the reference every 0.1 s."""
+        return self.planned_path_3d()[:, :2]
+
+    def planned_path_3d(self) -> np.ndarray:
+        """(K, 3) the same with the planned z (NaN for a planar mission)."""
+        m = self.reference_xy.shape[0]
+        z = self.reference_z if self.reference_z is not None else np.full(m, np.nan)
+        full = np.column_stack([self.reference_xy, z])
         step = max(int(round(0.1 / self.lqt.ts_s)), 1)
-        path = self.reference_xy[::step]
-        if not np.array_equal(path[-1], self.reference_xy[-1]):
-            path = np.vstack([path, self.reference_xy[-1]])
+        path = full[::step]
+        if not np.array_equal(path[-1], full[-1], equal_nan=True):
+            path = np.vstack([path, full[-1]])
         return path
 
 
@@ -113,8 +156,12 @@ def prepare_mission(waypoints_xy, variant: MissionVariant = MissionVariant.LQT,
     """Plan and precompute a planar mission.
 
     Args:
-        waypoints_xy: (m, 2) waypoints [m] (world x, y); the first is normally the current
-            position.
+        waypoints_xy: (m, 2) waypoints [m] (world x, y), or (m, 3) with z: z(t) is then planned
+            with x and y by the same Ho-Cook spline (one timing and time scaling for all axes,
+            so v_max and a_max bound the 3-D speed and acceleration; LQT*: the 3-D polyline),
+            the LQT tracks x and y and the height layer follows the planned z
+            (``reference_point``). Waypoints with one z are planned in xy exactly like a planar
+            mission, with a constant z reference. The first is normally the current position.
         variant: MissionVariant.LQT (Ho-Cook plan) or LQT_STAR (polyline at line_speed_m_s).
         v_nom, v_max, a_max, refine_eps_m: planner settings (see plan_hocook).
         line_speed_m_s: LQT* speed along the legs [m/s].
@@ -136,20 +183,38 @@ def prepare_mission(waypoints_xy, variant: MissionVariant = MissionVariant.LQT,
             workspace (the message says where it leaves it).
     """
     wp = np.asarray(waypoints_xy, dtype=float)
-    if wp.ndim != 2 or wp.shape[1] != 2:
-        raise ValueError(f'waypoints_xy must have shape (m, 2), got {wp.shape}')
+    if wp.ndim != 2 or wp.shape[1] not in (2, 3):
+        raise ValueError(f'waypoints_xy must have shape (m, 2) or (m, 3), got {wp.shape}')
+    z_const: Optional[float] = None
+    if wp.shape[1] == 3 and float(np.ptp(wp[:, 2])) <= Z_FLAT_TOL_M:
+        # a flat mission: planned in xy exactly as a planar one, z held at its height
+        z_const = float(wp[0, 2])
+        wp = wp[:, :2]
+    dim = wp.shape[1]
+    ws = workspace_limit_m
+    if ws is not None and dim == 3:
+        # Table 2's workspace bounds x and y; z is bounded by the waypoint envelope
+        box2 = workspace_bounds(ws if np.ndim(ws) == 0 else np.asarray(ws, float)[:2], 2)
+        ws = np.vstack([box2, [[-Z_UNBOUNDED_M, Z_UNBOUNDED_M]]])
     traj: Union[HoCookTrajectory, PolylineReference]
     if variant is MissionVariant.LQT:
         traj = plan_hocook(wp, v_nom=v_nom, v_max=v_max, a_max=a_max,
-                           refine_eps_m=refine_eps_m, workspace_limit_m=workspace_limit_m)
+                           refine_eps_m=refine_eps_m, workspace_limit_m=ws)
         original = traj.original_waypoints
     else:
         traj = straight_line_reference(wp, speed_m_s=line_speed_m_s)
         original = traj.waypoints
-    t, pos, _, _ = traj.sample(ts_s)
+    t, pos_all, vel_all, acc_all = traj.sample(ts_s)
+    pos = pos_all[:, :2]
+    ref_z = None
+    if dim == 3:
+        ref_z = pos_all[:, 2].copy()
+    elif z_const is not None:
+        ref_z = np.full(pos.shape[0], z_const)
     box = None
     if workspace_limit_m is not None:
-        box = workspace_bounds(workspace_limit_m, 2)
+        box = workspace_bounds(workspace_limit_m if np.ndim(workspace_limit_m) == 0 else
+                               np.asarray(workspace_limit_m, float)[:2], 2)
         # the polyline of LQT* stays inside a box that holds its vertices; the sampled spline
         # is checked again (the planner checks a dense grid, the LQT sees these samples)
         tol = 1e-6
@@ -164,7 +229,8 @@ def prepare_mission(waypoints_xy, variant: MissionVariant = MissionVariant.LQT,
         handover_step = max(lqt.fade_start_step(handover_gain_rtol), lqt.n_reference)
         handover_step = min(handover_step, lqt.horizon)
     return MissionPlan(variant=variant, trajectory=traj, t_s=t, reference_xy=pos, lqt=lqt,
-                       waypoints=original, handover_step=handover_step, workspace_m=box)
+                       waypoints=original, handover_step=handover_step, workspace_m=box,
+                       reference_vel=vel_all, reference_acc=acc_all, reference_z=ref_z)
 
 
 def lqt_to_attitude(u_xy_deg, yaw_rad: float,
@@ -194,6 +260,9 @@ class MissionCommand:
         done: the tracker is finished: the horizon (reference + hold) is over, or, with a
             handover plan (MissionPlan.handover_step), the gain fade starts; the executive
             then holds position at reference_xy (the final waypoint).
+        reference: (position, velocity, acceleration) of the instantaneous reference at this
+            step, each (3,) world [m, m/s, m/s^2] (MissionPlan.reference_point; z NaN for a
+            planar plan).
     """
 
     roll_ref_rad: float
@@ -203,6 +272,7 @@ class MissionCommand:
     step: int
     reference_xy: Tuple[float, float]
     done: bool
+    reference: Optional[Tuple[np.ndarray, np.ndarray, np.ndarray]] = None
 
 
 class MissionTracker:
@@ -243,7 +313,8 @@ class MissionTracker:
                               u_deg=(float(c.u_deg[0]), float(c.u_deg[1])),
                               saturated=c.saturated, step=k,
                               reference_xy=(float(ref[0]), float(ref[1])),
-                              done=k_raw >= end)
+                              done=k_raw >= end,
+                              reference=self.mission.reference_point(k))
 
 
 class PositionWaypointStepper:
