@@ -5,6 +5,10 @@ Computes on every ``odom`` message (100 Hz) while enabled.
 Subscribes
     odom              nav_msgs/Odometry               z and vertical speed (twist rotated to world)
     position_ref      geometry_msgs/PoseStamped       z is this layer's reference
+    trajectory_ref    nav_msgs/Odometry               in TRAJECTORY: z and vz of the planned
+                                                      reference replace position_ref's z (a 3-D
+                                                      mission), while fresh (< 0.1 s of sim)
+    mode              std_msgs/String (transient local) TRAJECTORY selects trajectory_ref
     height/enable     std_msgs/Bool (transient local) the executive's switch
 Publishes
     thrust_cmd        geometry_msgs/WrenchStamped     force.z = collective thrust [N], base_link
@@ -18,7 +22,9 @@ Parameters (ros2_ws/config/control.yaml)
     tilt_compensation   divide the collective by cos(roll) cos(theta)
 
 With no reference yet the layer holds the height it had when enabled. The integrator is never
-reset (paper section 4.2); disabling the layer freezes the automaton where it is.
+reset (paper section 4.2); disabling the layer freezes the automaton where it is. A planned z
+(trajectory_ref) is a ramp: its rate goes to the automaton (speed-error damping, SETTLE rather
+than CHANGE; quad_control.core.height).
 """
 import math
 
@@ -42,6 +48,10 @@ def world_velocity(msg: Odometry, q_wxyz) -> np.ndarray:
     return rotation_matrix(q_wxyz) @ np.array([v.x, v.y, v.z])
 
 
+#: a trajectory_ref older than this (sim) is not followed: position_ref's z again [s]
+TRAJ_REF_TIMEOUT_S = 0.1
+
+
 class HeightControllerNode(LayerNode):
     LAYER = 'height'
     NODE_NAME = 'height_controller'
@@ -58,12 +68,16 @@ class HeightControllerNode(LayerNode):
                                          rate_hz=100.0,
                                          tilt_compensation=self.cfg['tilt_compensation'])
         self.z_ref: float | None = None
+        self.mode = ''
+        self.traj: tuple[float, float, float] | None = None    # (t_s received, z, vz)
         self.odom_fresh = Freshness('odom', self.cfg['state_timeout_s'])
         self.n_transitions = 0
         self.pub_thrust = self.pub(WrenchStamped, topics.THRUST_CMD, qos.SENSOR_PUB)
         self.pub_state = self.pub(String, topics.state_topic('height'), qos.LATCHED)
         self.sub(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
         self.sub(PoseStamped, topics.POSITION_REF, self._on_ref, qos.COMMAND)
+        self.sub(Odometry, topics.TRAJECTORY_REF, self._on_traj, qos.SENSOR)
+        self.sub(String, topics.MODE, self._on_mode, qos.LATCHED)
         self.timer(0.05, self._watchdog)
 
     def activate(self) -> None:
@@ -76,6 +90,24 @@ class HeightControllerNode(LayerNode):
             self.refuse('position_ref', str(exc))
             return
         self.z_ref = z
+
+    def _on_mode(self, msg: String) -> None:
+        self.mode = str(msg.data)
+
+    def _on_traj(self, msg: Odometry) -> None:
+        z, vz = float(msg.pose.pose.position.z), float(msg.twist.twist.linear.z)
+        if not (math.isfinite(z) and math.isfinite(vz)):
+            self.refuse('trajectory_ref', 'z or vz not finite')
+            return
+        self.traj = (self.now_s(), z, vz)
+
+    def _reference(self) -> tuple[float, float]:
+        """(z_ref, vz_ref): trajectory_ref's in TRAJECTORY while it is fresh, else
+        position_ref's z (a step, rate 0)."""
+        if self.mode.startswith('TRAJECTORY') and self.traj is not None and \
+                self.now_s() - self.traj[0] <= TRAJ_REF_TIMEOUT_S:
+            return self.traj[1], self.traj[2]
+        return self.z_ref, 0.0
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
@@ -97,7 +129,8 @@ class HeightControllerNode(LayerNode):
             self.z_ref = z
         roll, pitch, _ = euler_from_quat(q)
         t = self.now_s()
-        out = self.automaton.update(t, self.z_ref, z, vz, roll, pitch)
+        z_ref, vz_ref = self._reference()
+        out = self.automaton.update(t, z_ref, z, vz, roll, pitch, vz_ref)
         if not math.isfinite(out.thrust_n):
             # never published: the automaton starts afresh from here, and says so
             self.automaton.reset()
@@ -113,7 +146,7 @@ class HeightControllerNode(LayerNode):
                 t_s, a, b, why = tr
                 self.get_logger().info(f'height automaton {a} -> {b} at {t_s:.2f} s ({why})')
                 self.diag.report(DiagnosticStatus.OK, f'{a} -> {b}: {why}', name='automaton',
-                                 t_s=t_s, z_ref_m=self.z_ref, z_m=z)
+                                 t_s=t_s, z_ref_m=z_ref, z_m=z)
             self.n_transitions = len(self.automaton.transitions)
             self.pub_state.publish(String(data=self.automaton.state_name))
 

@@ -22,6 +22,11 @@ MODE = 'mode'
 GOAL_POSE = 'goal_pose'
 WAYPOINTS = 'waypoints'
 PLANNED_PATH = 'planned_path'
+#: the instantaneous reference layer 4 tracks (nav_msgs/Odometry, world; issue 14) and its
+#: acceleration (geometry_msgs/AccelStamped, world), published at 100 Hz by navigation in
+#: TRAJECTORY (the timed plan point) and FLY_BY_WIRE (the integrated velocity reference)
+TRAJECTORY_REF = 'trajectory_ref'
+TRAJECTORY_REF_ACCEL = 'trajectory_ref/accel'
 #: the plant's vehicle description (std_msgs/String, latched): every node checks its own
 VEHICLE = 'vehicle'
 
@@ -57,6 +62,6 @@ BODY_FRAME = 'base_link'
 # Every topic a flight produces under the namespace, for the recorder's default list.
 QUAD_TOPICS = (
     ODOM, IMU, ROTOR_STATE, MOTOR_CMD, THRUST_CMD, ATTITUDE_CMD, POSITION_REF, VELOCITY_REF,
-    MODE, GOAL_POSE, WAYPOINTS, PLANNED_PATH, VEHICLE,
+    MODE, GOAL_POSE, WAYPOINTS, PLANNED_PATH, TRAJECTORY_REF, TRAJECTORY_REF_ACCEL, VEHICLE,
     *(enable_topic(x) for x in LAYERS), *(state_topic(x) for x in LAYERS),
 )

@@ -49,7 +49,8 @@ Subscribes
     navigation/state   std_msgs/String (transient local)  PLANNED gates execute_mission, DONE
                                                    ends it
     looping/state      std_msgs/String (transient local)  drives the LOOPING sub-states
-    planned_path       nav_msgs/Path (transient local)  plan start (guard) and end (hold after it)
+    planned_path       nav_msgs/Path (transient local)  plan start (guard) and end (hold after it,
+                                                       at its z when the plan's z moves)
     goal_pose          geometry_msgs/PoseStamped       a position request (GOAL event)
     /joy               sensor_msgs/Joy                 sticks (fly-by-wire) and buttons
     motor_cmd, thrust_cmd, attitude_cmd  (QoS SUPERVISION) supervision of the layers' streams
@@ -390,11 +391,8 @@ class ExecutiveNode(ManagedNode):
         self.ctl.set_height_state(msg.data)
 
     def _on_plan(self, msg: Path) -> None:
-        if msg.poses:
-            a, b = msg.poses[0].pose.position, msg.poses[-1].pose.position
-            self.ctl.set_plan((a.x, a.y), (b.x, b.y))
-        else:
-            self.ctl.set_plan(None, None)
+        self.ctl.set_plan_path([(ps.pose.position.x, ps.pose.position.y, ps.pose.position.z)
+                                for ps in msg.poses])
 
     def _on_nav(self, msg: String) -> None:
         if self.active and self.started:

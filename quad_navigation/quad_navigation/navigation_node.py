@@ -20,37 +20,49 @@ Subscribes
     position_ref       geometry_msgs/PoseStamped       yaw to hold (and z drawn on planned_path)
 Publishes
     attitude_cmd       geometry_msgs/QuaternionStamped roll/pitch (+-8 deg), yaw held; stamp = odom
-    planned_path       nav_msgs/Path (transient local) the reference every 0.1 s, at the mission z
+    trajectory_ref     nav_msgs/Odometry               the instantaneous reference tracked, 100 Hz
+                                                   while enabled in TRAJECTORY (the timed Ho-Cook
+                                                   point for lqt, the straight-line ideal for
+                                                   lqt_star) and FLY_BY_WIRE (the integrated
+                                                   velocity reference): frame and child frame
+                                                   ``world`` (the twist is the world velocity),
+                                                   orientation = the yaw held; stamp = odom
+    trajectory_ref/accel geometry_msgs/AccelStamped    its acceleration (world; 0 in FLY_BY_WIRE)
+    planned_path       nav_msgs/Path (transient local) the reference every 0.1 s, with its
+                                                   planned z (mission_z plan) or the held z
     navigation/state   std_msgs/String (transient local)  IDLE, PLANNED, TRACKING, DONE, REFUSED
     /diagnostics       refused missions (reason), plan summary, stale velocity_ref, saturation
 Parameters (ros2_ws/config/navigation.yaml)
     variant (lqt | lqt_star), v_nom_m_s, v_max_m_s, a_max_m_s2, refine_eps_m (0 = off),
     line_speed_m_s, max_points, envelope.xy_max_m, envelope.z_min_m, envelope.z_max_m,
     prepend_tolerance_m, k_v_rad_per_m_s, tilt_limit_deg, velocity_ref_timeout_s,
-    state_timeout_s
+    state_timeout_s, mission_z (plan | hold)
 
-The mission is planar: it is flown at the height the height layer holds; the waypoints' z is
-validated against the envelope and otherwise ignored. When the first waypoint is farther than
-``prepend_tolerance_m`` from the vehicle, the current position is prepended (the LQT reference
-must start where the vehicle is).
+mission_z plan (default): the waypoints' z is planned with x and y (one Ho-Cook spline, the
+same timing and time scaling), the LQT tracks x and y and the height layer follows the planned
+z on ``trajectory_ref``. mission_z hold: the paper's planar mission at the held height; a
+waypoint z that differs from it is ignored and named in a /diagnostics WARN. When the first
+waypoint is farther than ``prepend_tolerance_m`` from the vehicle, the current position (at the
+held height) is prepended (the reference must start where the vehicle is).
 """
 import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PoseStamped, QuaternionStamped, TwistStamped
+from geometry_msgs.msg import AccelStamped, PoseStamped, QuaternionStamped, TwistStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from std_msgs.msg import Bool, String
 
 from quad_msgs_tools import qos, topics
-from quad_msgs_tools.convert import parse_pose, pose_msg
+from quad_msgs_tools.convert import parse_pose, pose_msg, quat_from_euler, quat_to_msg
 from quad_msgs_tools.lifecycle import ManagedNode
 from quad_msgs_tools.node_utils import Param, run_node
 from quad_navigation.core.executive_controller import VehicleSample
 from quad_navigation.core.fly_by_wire import FlyByWireConfig
 from quad_navigation.core.mission import MissionVariant, prepare_mission
-from quad_navigation.core.navigation_controller import NavigationConfig, NavigationController
+from quad_navigation.core.navigation_controller import (MISSION_Z_CHOICES, NavigationConfig,
+                                                        NavigationController)
 from quad_navigation.node_common import attitude_cmd_msg, Freshness, parse_odom
 
 _LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
@@ -80,6 +92,8 @@ _PARAMS = [
           min=0.02, max=10.0),
     Param('state_timeout_s', 0.1, 'No odom for this long (sim) is reported [s]', min=0.005,
           max=10.0),
+    Param('mission_z', 'plan', "plan: a mission's z is planned with x, y; hold: flown at the "
+          'held height (the z named in a WARN)', choices=MISSION_Z_CHOICES),
 ]
 
 
@@ -98,7 +112,7 @@ class NavigationNode(ManagedNode):
             max_points=c['max_points'], xy_max_m=c['envelope.xy_max_m'],
             z_min_m=c['envelope.z_min_m'], z_max_m=c['envelope.z_max_m'],
             prepend_tolerance_m=c['prepend_tolerance_m'],
-            velocity_ref_timeout_s=c['velocity_ref_timeout_s'],
+            velocity_ref_timeout_s=c['velocity_ref_timeout_s'], mission_z=c['mission_z'],
             fbw=FlyByWireConfig(k_v_rad_per_m_s=c['k_v_rad_per_m_s'],
                                 tilt_limit_rad=math.radians(c['tilt_limit_deg']))))
         self.enabled = False
@@ -108,6 +122,8 @@ class NavigationNode(ManagedNode):
         self.odom_fresh = Freshness('odom', c['state_timeout_s'])
         self.pub_att = self.pub(QuaternionStamped, topics.ATTITUDE_CMD, qos.SENSOR_PUB)
         self.pub_path = self.pub(Path, topics.PLANNED_PATH, qos.LATCHED)
+        self.pub_traj = self.pub(Odometry, topics.TRAJECTORY_REF, qos.SENSOR_PUB)
+        self.pub_traj_acc = self.pub(AccelStamped, topics.TRAJECTORY_REF_ACCEL, qos.SENSOR_PUB)
         self.pub_state = self.pub(String, topics.state_topic('navigation'), qos.LATCHED)
         self.sub(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
         self.sub(Path, topics.WAYPOINTS, self._on_waypoints, qos.COMMAND)
@@ -199,12 +215,13 @@ class NavigationNode(ManagedNode):
             self._apply()
             return
         ms = (time.monotonic() - t0) * 1e3
-        z = self.nav.planned_path_z(float(here[2]) if here is not None else None)
+        z_held = self.nav.planned_path_z(float(here[2]) if here is not None else None)
         path = Path()
         path.header.stamp = self.get_clock().now().to_msg()
         path.header.frame_id = topics.WORLD_FRAME
-        for px, py in plan.planned_path():
-            path.poses.append(pose_msg(path.header.stamp, topics.WORLD_FRAME, px, py, z, 0.0))
+        for px, py, pz in plan.planned_path_3d():
+            pz = pz if math.isfinite(pz) else z_held
+            path.poses.append(pose_msg(path.header.stamp, topics.WORLD_FRAME, px, py, pz, 0.0))
         self.pub_path.publish(path)
         self._apply()
         hold_s = plan.duration_s - plan.reference_duration_s
@@ -232,7 +249,26 @@ class NavigationNode(ManagedNode):
         if cmd is not None:
             self.pub_att.publish(attitude_cmd_msg(msg.header.stamp, cmd.roll_rad,
                                                   cmd.pitch_rad, cmd.yaw_rad))
+            if cmd.reference is not None:
+                self._publish_reference(msg.header.stamp, cmd.reference)
         self._apply()
+
+    def _publish_reference(self, stamp, ref) -> None:
+        """trajectory_ref (Odometry, world/world) and trajectory_ref/accel."""
+        m = Odometry()
+        m.header.stamp = stamp
+        m.header.frame_id = topics.WORLD_FRAME
+        m.child_frame_id = topics.WORLD_FRAME
+        p = m.pose.pose.position
+        p.x, p.y, p.z = ref.position_m
+        m.pose.pose.orientation = quat_to_msg(quat_from_euler(0.0, 0.0, ref.yaw_rad))
+        v = m.twist.twist.linear
+        v.x, v.y, v.z = ref.velocity_m_s
+        self.pub_traj.publish(m)
+        a = AccelStamped()
+        a.header = m.header
+        a.accel.linear.x, a.accel.linear.y, a.accel.linear.z = ref.accel_m_s2
+        self.pub_traj_acc.publish(a)
 
     def _watchdog(self) -> None:
         now = self.now_s()

@@ -67,6 +67,7 @@
     tilt_limit_deg: 8.0
     velocity_ref_timeout_s: 0.5
     state_timeout_s: 0.1
+    mission_z: plan                # plan: waypoint z planned with x, y | hold: planar (WARN)
 
 /**/looping:
   ros__parameters:

@@ -41,12 +41,18 @@ ROTOR_NAMES = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
 ODOM, IMU, ROTOR_STATE, MOTOR_CMD = 'odom', 'imu', 'rotor_state', 'motor_cmd'
 THRUST_CMD, ATTITUDE_CMD, POSITION_REF, MODE = 'thrust_cmd', 'attitude_cmd', 'position_ref', 'mode'
 WAYPOINTS, PLANNED_PATH, DIAGNOSTICS = 'waypoints', 'planned_path', '/diagnostics'
+TRAJECTORY_REF = 'trajectory_ref'
+
+# What each segment tracks (issue 14): the modes in which layer 4 follows a moving reference
+# are scored against ``trajectory_ref`` (the timed plan point, the integrated fly-by-wire
+# velocity reference); every other mode against ``position_ref`` (the goal).
+MOVING_REFERENCE_MODES = ('TRAJECTORY', 'FLY_BY_WIRE')
 
 # Streams whose header stamp is the sim time of the state they carry or were computed from
 # (DESIGN.md): their samples are placed at the header stamp when it is in the bag's clock domain
 # (median |stamp - bag time| below HEADER_MAX_OFFSET_S), else at the bag (receive) time. A
 # loaded recorder receives in bursts; the stamps keep 500 Hz commands aligned with the state.
-HEADER_TIME_ROLES = (ODOM, ROTOR_STATE, MOTOR_CMD, ATTITUDE_CMD, THRUST_CMD)
+HEADER_TIME_ROLES = (ODOM, ROTOR_STATE, MOTOR_CMD, ATTITUDE_CMD, THRUST_CMD, TRAJECTORY_REF)
 HEADER_MAX_OFFSET_S = 1.0
 
 
@@ -78,6 +84,8 @@ class Flight:
             roll/pitch/yaw [rad] (ZYX), ``vel_b`` (N,3) body FLU [m/s], ``vel_w`` (N,3) [m/s],
             ``omega_b`` (N,3) body rates [rad/s].
         position_ref: ``pos`` (N,3) [m], ``yaw`` (N,) [rad].
+        trajectory_ref: ``pos`` (N,3) [m], ``vel`` (N,3) world [m/s], ``yaw`` (N,) [rad]: the
+            instantaneous reference layer 4 tracked (empty in bags recorded before it existed).
         attitude_cmd: ``rpy`` (N,3) [rad].
         motor_cmd: ``v`` (N,4) [V] rotors 1..4 (as commanded, not clamped).
         rotor_state: ``omega`` (N,4) [rad/s], ``current`` (N,4) [A].
@@ -101,6 +109,7 @@ class Flight:
     odom: Series = field(default_factory=lambda: _empty(pos=3, quat=4, rpy=3, vel_b=3, vel_w=3,
                                                         omega_b=3))
     position_ref: Series = field(default_factory=lambda: _empty(pos=3, yaw=0))
+    trajectory_ref: Series = field(default_factory=lambda: _empty(pos=3, vel=3, yaw=0))
     attitude_cmd: Series = field(default_factory=lambda: _empty(rpy=3))
     motor_cmd: Series = field(default_factory=lambda: _empty(v=4))
     rotor_state: Series = field(default_factory=lambda: _empty(omega=4, current=4))
@@ -277,7 +286,7 @@ def _load(reader: AnyReader, path: Path, progress: bool, namespace: str | None) 
     fl = Flight(path=path, start_ns=start, end_ns=end, namespace=ns, topics=topics)
     name = {rel: _resolve(ns, rel) for rel in
             (ODOM, ROTOR_STATE, MOTOR_CMD, THRUST_CMD, ATTITUDE_CMD, POSITION_REF, WAYPOINTS,
-             PLANNED_PATH, DIAGNOSTICS)}
+             PLANNED_PATH, DIAGNOSTICS, TRAJECTORY_REF)}
     role = {v: k for k, v in name.items()}
     prefix = ns.rstrip('/') + '/'
     wanted = []
@@ -307,7 +316,7 @@ def _load(reader: AnyReader, path: Path, progress: bool, namespace: str | None) 
             b.setdefault('hs', []).append(
                 (st.sec * 1_000_000_000 + st.nanosec - start) * 1e-9 if (st.sec or st.nanosec)
                 else math.nan)
-        if r == ODOM:
+        if r in (ODOM, TRAJECTORY_REF):
             p, o = msg.pose.pose.position, msg.pose.pose.orientation
             v = msg.twist.twist.linear
             w = msg.twist.twist.angular
@@ -399,6 +408,10 @@ def _load(reader: AnyReader, path: Path, progress: bool, namespace: str | None) 
                                        'rpy': quat_to_rpy(q), 'vel_b': vb,
                                        'vel_w': rotate(q, vb),
                                        'omega_b': arr(ODOM, 'omega_b', 3)})
+    if TRAJECTORY_REF in buf:    # world / world: the twist is the world velocity
+        fl.trajectory_ref = Series(times(TRAJECTORY_REF), {
+            'pos': arr(TRAJECTORY_REF, 'pos', 3), 'vel': arr(TRAJECTORY_REF, 'vel_b', 3),
+            'yaw': quat_to_rpy(arr(TRAJECTORY_REF, 'quat', 4))[:, 2]})
     if POSITION_REF in buf:
         fl.position_ref = Series(times(POSITION_REF), {
             'pos': arr(POSITION_REF, 'pos', 3),
@@ -497,19 +510,69 @@ def _stats(err: np.ndarray) -> dict[str, float | int | None]:
             'n': int(err.size)}
 
 
-def tracking_error(flight: Flight, t0: float, t1: float) -> dict[str, Any]:
-    """RMS and max of |odom - position_ref| (3D, horizontal, vertical) over odom samples in
-    [t0, t1) that have a reference (the latest position_ref at or before the sample)."""
-    o, r = flight.odom, flight.position_ref
+def segment_reference(mode: str) -> str:
+    """The reference a segment of ``mode`` tracks: 'trajectory_ref' or 'position_ref'."""
+    top = str(mode).split(':')[0].upper()
+    return TRAJECTORY_REF if top in MOVING_REFERENCE_MODES else POSITION_REF
+
+
+def _reference_at(r: Series, t: np.ndarray, moving: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The reference position at each instant: the latest sample at or before it (a moving
+    reference: stamped like the odom it was computed on -- 1 ns of rounding allowed -- and
+    valid only for ``max_hold``, it is never held over a gap)."""
+    if not moving:
+        return zoh_lookup(r.t, r['pos'], t)
+    rt = r.t - 1e-9
+    vals, valid = zoh_lookup(rt, r['pos'], t)
+    idx = np.clip(np.searchsorted(rt, t, side='right') - 1, 0, max(0, len(r) - 1))
+    if len(r):
+        valid &= t - r.t[idx] <= max_hold(r.t)
+    return vals, valid
+
+
+def tracking_error(flight: Flight, t0: float, t1: float,
+                   reference: str = POSITION_REF) -> dict[str, Any]:
+    """RMS and max of |odom - reference| (3D, horizontal, vertical) over odom samples in
+    [t0, t1) that have a reference: the latest ``position_ref`` at or before the sample, or
+    for ``reference='trajectory_ref'`` the ``trajectory_ref`` sample of the same instant (the
+    latest at or before it, at most ``max_hold`` old: it is published with the odom stamp)."""
+    o = flight.odom
+    r = flight.trajectory_ref if reference == TRAJECTORY_REF else flight.position_ref
     if len(o) == 0 or len(r) == 0:
         return {'rms_m': None, 'max_m': None, 'n': 0, 'xy': _stats(np.zeros(0)),
-                'z': _stats(np.zeros(0))}
+                'z': _stats(np.zeros(0)), 'reference': reference}
     sel = (o.t >= t0) & (o.t < t1)
-    ref, valid = zoh_lookup(r.t, r['pos'], o.t[sel])
+    ref, valid = _reference_at(r, o.t[sel], reference == TRAJECTORY_REF)
     d = o['pos'][sel][valid] - ref[valid]
     out = _stats(np.linalg.norm(d, axis=1))
     out['xy'] = _stats(np.linalg.norm(d[:, :2], axis=1))
     out['z'] = _stats(np.abs(d[:, 2]))
+    out['reference'] = reference
+    return out
+
+
+def tracking_by_segment(flight: Flight, windows: Sequence[tuple[str, float, float]]
+                        ) -> dict[str, Any]:
+    """tracking_error over several (mode, t0, t1) windows, each against its own reference
+    (segment_reference), pooled."""
+    errs, exy, ez = [], [], []
+    o = flight.odom
+    for mode, a, b in windows:
+        ref = segment_reference(mode)
+        r = flight.trajectory_ref if ref == TRAJECTORY_REF else flight.position_ref
+        if len(o) == 0 or len(r) == 0:
+            continue
+        sel = (o.t >= a) & (o.t < b)
+        vals, valid = _reference_at(r, o.t[sel], ref == TRAJECTORY_REF)
+        d = o['pos'][sel][valid] - vals[valid]
+        errs.append(np.linalg.norm(d, axis=1))
+        exy.append(np.linalg.norm(d[:, :2], axis=1))
+        ez.append(np.abs(d[:, 2]))
+    cat = (lambda xs: np.concatenate(xs) if xs else np.zeros(0))
+    out = _stats(cat(errs))
+    out['xy'] = _stats(cat(exy))
+    out['z'] = _stats(cat(ez))
+    out['reference'] = 'per segment'
     return out
 
 
@@ -643,14 +706,16 @@ def path_deviation(flight: Flight, windows: Sequence[tuple[float, float]]) -> di
 
 
 def window_metrics(flight: Flight, t0: float, t1: float, u_max_v: float = U_MAX_V,
-                   tilt_limit_deg: float = TILT_LIMIT_DEG) -> dict[str, Any]:
-    """Tracking error, electrical energy, E_u, saturation and peak speed over [t0, t1)."""
+                   tilt_limit_deg: float = TILT_LIMIT_DEG, reference: str = POSITION_REF
+                   ) -> dict[str, Any]:
+    """Tracking error (against ``reference``), electrical energy, E_u, saturation and peak
+    speed over [t0, t1)."""
     o = flight.odom
     sel = (o.t >= t0) & (o.t < t1) if len(o) else np.zeros(0, dtype=bool)
     speed = (float(np.max(np.linalg.norm(o['vel_w'][sel][:, :2], axis=1)))
              if len(o) and sel.any() else None)
     return {'t_start_s': t0, 't_end_s': t1, 'duration_s': t1 - t0,
-            'tracking': tracking_error(flight, t0, t1),
+            'tracking': tracking_error(flight, t0, t1, reference),
             'electrical_energy_j': electrical_energy(flight, t0, t1, u_max_v),
             'electrical_energy_diag_j': diag_energy(flight, t0, t1),
             'control_effort': control_effort(flight, t0, t1, tilt_limit_deg),
@@ -665,16 +730,23 @@ def flight_metrics(flight: Flight, u_max_v: float = U_MAX_V,
 
     Returns:
         a JSON-serialisable dict: ``bag``, ``duration_s``, ``start_ns``, ``time_base``,
-        ``overall`` and each ``segments[i]`` (``mode`` + window_metrics + ``path_deviation``
-        for TRAJECTORY segments: odom vs the planned_path polyline), ``waypoints``
+        ``overall`` and each ``segments[i]`` (``mode`` + window_metrics against the segment's
+        reference, ``tracking.reference`` naming it: ``trajectory_ref`` in TRAJECTORY and
+        FLY_BY_WIRE, ``position_ref`` (the goal) elsewhere; a bag without trajectory_ref has
+        no tracking numbers (None) for those segments; + ``path_deviation`` for TRAJECTORY
+        segments: odom vs the planned_path polyline; overall: each segment against its own
+        reference, pooled), ``waypoints``
         (waypoint_reach), ``transitions``, ``diagnostics_energy`` ({name: last value}).
     """
     end = flight.duration_s + 1e-9
     segs = []
     traj = []
+    windows = []
     for mode, a, b in segments(flight, segment_topic):
         b = b if b < flight.duration_s else end
-        m = window_metrics(flight, a, b, u_max_v, tilt_limit_deg)
+        m = window_metrics(flight, a, b, u_max_v, tilt_limit_deg,
+                           segment_reference(mode) if segment_topic == MODE else POSITION_REF)
+        windows.append((mode if segment_topic == MODE else '', a, b))
         m['mode'] = mode
         m['path_deviation'] = None
         if 'TRAJECTORY' in str(mode).upper():
@@ -682,6 +754,7 @@ def flight_metrics(flight: Flight, u_max_v: float = U_MAX_V,
             traj.append((a, b))
         segs.append(m)
     overall = window_metrics(flight, 0.0, end, u_max_v, tilt_limit_deg)
+    overall['tracking'] = tracking_by_segment(flight, windows)
     overall['path_deviation'] = path_deviation(flight, traj) if traj else None
     series = diag_energy_series(flight)
     return _clean({
@@ -711,6 +784,9 @@ def _clean(obj):
 
 # -- human output -------------------------------------------------------------------------
 
+_REF_SHORT = {POSITION_REF: 'goal', TRAJECTORY_REF: 'traj', 'per segment': 'seg'}
+
+
 def _f(v, fmt: str = '.3f', unit: str = '') -> str:
     return '-' if v is None else f'{v:{fmt}}{unit}'
 
@@ -719,23 +795,27 @@ def format_metrics(m: dict[str, Any]) -> str:
     """A human-readable table of ``flight_metrics`` output."""
     lines = [f'bag: {m["bag"]}', f'duration: {m["duration_s"]:.3f} s   namespace: '
              f'{m["namespace"]}', '']
-    head = (f'{"segment":<22} {"t0 [s]":>8} {"dur [s]":>8} {"rms [m]":>8} {"max [m]":>8} '
-            f'{"path dev":>8} {"E_el [J]":>9} {"E_diag":>9} {"E_u":>9} {"tilt sat":>8} '
+    head = (f'{"segment":<22} {"t0 [s]":>8} {"dur [s]":>8} {"ref":<5} {"rms [m]":>8} '
+            f'{"max [m]":>8} {"path dev":>8} {"E_el [J]":>9} {"E_diag":>9} {"E_u":>9} {"tilt sat":>8} '
             f'{"mot sat":>8} {"v_xy max":>8}')
     lines += [head, '-' * len(head)]
     for s in [dict(m['overall'], mode='(overall)')] + m['segments']:
         ce, ms, tr = s['control_effort'], s['motor_saturation'], s['tracking']
         pd = (s.get('path_deviation') or {}).get('max_m')
+        ref = _REF_SHORT.get(tr.get('reference') or POSITION_REF, '?')
         lines.append(
             f'{str(s["mode"])[:22]:<22} {s["t_start_s"]:>8.2f} {s["duration_s"]:>8.2f} '
-            f'{_f(tr["rms_m"]):>8} {_f(tr["max_m"]):>8} {_f(pd):>8} '
+            f'{ref:<5} {_f(tr["rms_m"]):>8} {_f(tr["max_m"]):>8} {_f(pd):>8} '
             f'{_f(s["electrical_energy_j"], ".1f"):>9} '
             f'{_f(s.get("electrical_energy_diag_j"), ".1f"):>9} '
             f'{_f(ce["e_u_deg2_s"], ".1f"):>9} {_f(ce["tilt_saturated_s"], ".2f", "s"):>8} '
             f'{_f(ms["any_s"], ".2f", "s"):>8} {_f(s["peak_speed_xy_m_s"], ".2f"):>8}')
     lines.append('')
-    lines.append('rms/max: |odom - position_ref|; path dev: max distance from planned_path '
-                 '(TRAJECTORY); E_el: ∫max(V·I,0)dt from motor_cmd x rotor_state;')
+    lines.append('rms/max: |odom - the segment\'s reference| (ref: goal = position_ref, '
+                 'traj = trajectory_ref, the reference tracked in TRAJECTORY and FLY_BY_WIRE;')
+    lines.append('  "-" where the bag has no trajectory_ref: recorded before it was published); '
+                 'path dev: max distance from planned_path (TRAJECTORY);')
+    lines.append('E_el: ∫max(V·I,0)dt from motor_cmd x rotor_state;')
     lines.append('E_diag: the plant\'s own energy counter (/diagnostics); E_u: ∫(u_x²+u_y²)dt '
                  '[deg²·s]; tilt sat: time at the tilt limit; mot sat: a voltage at 0 or U_max')
     if m['diagnostics_energy']:

@@ -1,8 +1,12 @@
 """PNG figures of a flight, like the paper's (matplotlib, Agg backend; no rclpy).
 
-- ``path3d.png``: 3D path (odom), references, waypoints and the planned path.
-- ``states.png``: x, y, z, yaw over time with their references; a band on top names the mode
-  and its sub-states (names only where they fit, so they never overlap).
+- ``path3d.png``: 3D path (odom), references (the goal ``position_ref``, the tracked
+  ``trajectory_ref``), waypoints and the planned path.
+- ``states.png``: x, y, z, yaw over time with the reference each segment tracks: the goal
+  (``position_ref``) as a step, dashed, where it is tracked (every mode but TRAJECTORY and
+  FLY_BY_WIRE), and ``trajectory_ref`` (the timed plan point, the integrated fly-by-wire
+  velocity reference) where the bag has it; a band on top names the mode and its sub-states
+  (names only where they fit, so they never overlap).
 - ``controls.png``: motor voltages, attitude commands (roll/pitch) against the measured angles,
   collective thrust command; the same mode band.
 
@@ -20,7 +24,8 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from quad_msgs_tools.bag.analyze import Flight, MODE, segments  # noqa: E402
+from quad_msgs_tools.bag.analyze import (Flight, MODE, POSITION_REF,  # noqa: E402
+                                         segment_reference, segments)
 
 DPI = 120
 
@@ -128,12 +133,6 @@ def _axes_with_mode_band(flight: Flight, n: int, figsize) -> tuple:
     return fig, axes[0], list(axes[1:])
 
 
-def _step_ref(ax, t: np.ndarray, y: np.ndarray, t_end: float, **kw) -> None:
-    if len(t) == 0:
-        return
-    ax.step(np.append(t, t_end), np.append(y, y[-1]), where='post', **kw)
-
-
 def plot_path3d(flight: Flight, out: Path) -> Path:
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection='3d')
@@ -144,7 +143,12 @@ def plot_path3d(flight: Flight, out: Path) -> Path:
         ax.scatter(*o['pos'][-1], marker='s', color='k', label='end')
     r = flight.position_ref
     if len(r):
-        ax.plot(*r['pos'].T, ls='--', lw=0.9, color='tab:red', label='position_ref')
+        ax.plot(*r['pos'].T, ls='--', lw=0.9, color='tab:red', label='position_ref (goal)')
+    tr = flight.trajectory_ref
+    if len(tr):
+        for k, (a, b) in enumerate(_runs(tr.t)):
+            ax.plot(*tr['pos'][a:b].T, lw=0.9, color='tab:green',
+                    label='trajectory_ref' if k == 0 else None)
     for k, (_t, pos, _yaw) in enumerate(flight.planned_path[-1:]):
         if len(pos):
             ax.plot(*pos.T, lw=0.9, color='tab:orange', label='planned_path')
@@ -162,9 +166,45 @@ def plot_path3d(flight: Flight, out: Path) -> Path:
     return out
 
 
+def _runs(t: np.ndarray, gap_s: float = 0.1) -> list[tuple[int, int]]:
+    """Index ranges [a, b) of a sampled stream without gaps longer than ``gap_s`` (a
+    trajectory_ref is published only while a moving reference is tracked)."""
+    if len(t) == 0:
+        return []
+    cuts = np.flatnonzero(np.diff(t) > gap_s) + 1
+    edges = [0, *cuts.tolist(), len(t)]
+    return list(zip(edges[:-1], edges[1:]))
+
+
+def _goal_mask(flight: Flight, t: np.ndarray) -> np.ndarray:
+    """Where the goal (position_ref) is the tracked reference, at the instants ``t``."""
+    mask = np.ones(len(t), dtype=bool)
+    if flight.trajectory_ref.t.size == 0:
+        return mask        # an older bag: the goal is the only reference it has
+    for mode, a, b in segments(flight, MODE):
+        if segment_reference(mode) != POSITION_REF:
+            mask &= ~((t >= a) & (t < b))
+    return mask
+
+
+def _step_tracked(ax, flight: Flight, t: np.ndarray, y: np.ndarray, end: float, **kw) -> None:
+    """The goal as a step where it is tracked (NaN elsewhere: no line through a segment
+    that tracks trajectory_ref)."""
+    if len(t) == 0:
+        return
+    tt = np.append(t, end)
+    yy = np.append(y, y[-1]).astype(float)
+    # sample the step on a fine grid so the masked parts can be left out
+    grid = np.union1d(tt, np.linspace(0.0, end, 2000)) if end > 0 else tt
+    idx = np.clip(np.searchsorted(tt, grid, side='right') - 1, 0, len(yy) - 1)
+    vals = yy[idx]
+    vals[(grid < tt[0]) | ~_goal_mask(flight, grid)] = np.nan
+    ax.step(grid, vals, where='post', **kw)
+
+
 def plot_states(flight: Flight, out: Path) -> Path:
     fig, band, axes = _axes_with_mode_band(flight, 4, (9, 9))
-    o, r = flight.odom, flight.position_ref
+    o, r, tr = flight.odom, flight.position_ref, flight.trajectory_ref
     end = flight.duration_s
     names = ('x [m]', 'y [m]', 'z [m]', 'yaw [deg]')
     for i, ax in enumerate(axes):
@@ -172,14 +212,20 @@ def plot_states(flight: Flight, out: Path) -> Path:
             if len(o):
                 ax.plot(o.t, o['pos'][:, i], lw=1.1, label='odom')
             if len(r):
-                _step_ref(ax, r.t, r['pos'][:, i], end, ls='--', lw=0.9, color='tab:red',
-                          label='reference')
+                _step_tracked(ax, flight, r.t, r['pos'][:, i], end, ls='--', lw=0.9,
+                              color='tab:red', label='goal (position_ref)')
+            for k, (a, b) in enumerate(_runs(tr.t)):
+                ax.plot(tr.t[a:b], tr['pos'][a:b, i], lw=0.9, color='tab:green',
+                        label='trajectory_ref' if k == 0 else None)
         else:
             if len(o):
                 ax.plot(o.t, np.degrees(np.unwrap(o['rpy'][:, 2])), lw=1.1, label='odom')
             if len(r):
-                _step_ref(ax, r.t, np.degrees(r['yaw']), end, ls='--', lw=0.9,
-                          color='tab:red', label='reference')
+                _step_tracked(ax, flight, r.t, np.degrees(r['yaw']), end, ls='--', lw=0.9,
+                              color='tab:red', label='goal (position_ref)')
+            for k, (a, b) in enumerate(_runs(tr.t)):
+                ax.plot(tr.t[a:b], np.degrees(tr['yaw'][a:b]), lw=0.9, color='tab:green',
+                        label='trajectory_ref' if k == 0 else None)
         ax.set_ylabel(names[i])
         ax.grid(alpha=0.3)
         _mark_modes(ax, flight)

@@ -38,7 +38,7 @@ REDRIVE_TOPICS = (
 # What the control layers publish themselves: never replayed in re-drive.
 REDRIVE_EXCLUDE = (
     T.MOTOR_CMD, T.THRUST_CMD, T.ATTITUDE_CMD, T.PLANNED_PATH, T.DIAGNOSTICS, T.CLOCK,
-    *(T.state_topic(x) for x in T.LAYERS),
+    T.TRAJECTORY_REF, T.TRAJECTORY_REF_ACCEL, *(T.state_topic(x) for x in T.LAYERS),
 )
 
 

@@ -129,6 +129,22 @@ class SyntheticBag:
                      child_frame_id='base_link', pose=pose, twist=tw)
         return self.write(rel, 'nav_msgs/msg/Odometry', t_ns, m)
 
+    def trajectory_ref(self, t_ns: int, pos, vel_w=(0.0, 0.0, 0.0), yaw: float = 0.0,
+                       rel: str = 'trajectory_ref') -> bytes:
+        """trajectory_ref as navigation publishes it: Odometry, frame and child frame world
+        (the twist is the world velocity), stamped at ``t_ns``."""
+        pose = self.msg('geometry_msgs/msg/PoseWithCovariance',
+                        pose=self._pose(pos, quat_from_euler(0.0, 0.0, yaw)),
+                        covariance=np.zeros(36))
+        lin = self.msg('geometry_msgs/msg/Vector3', x=float(vel_w[0]), y=float(vel_w[1]),
+                       z=float(vel_w[2]))
+        tw = self.msg('geometry_msgs/msg/TwistWithCovariance',
+                      twist=self.msg('geometry_msgs/msg/Twist', linear=lin),
+                      covariance=np.zeros(36))
+        m = self.msg('nav_msgs/msg/Odometry', header=self.header(t_ns), child_frame_id='world',
+                     pose=pose, twist=tw)
+        return self.write(rel, 'nav_msgs/msg/Odometry', t_ns, m)
+
     def pose(self, rel: str, t_ns: int, pos, yaw: float = 0.0,
              stamp_ns: int | None = None) -> bytes:
         """PoseStamped at bag time ``t_ns``, header stamp ``stamp_ns`` (default: ``t_ns``)."""

@@ -18,11 +18,12 @@ SCENE = 'live/scene'
 TF = 'live/tf'
 LIVE_ONLY = (SCENE, TF)
 
-# Topics that other work may add (issues 11 and 14): forwarded and drawn when they appear.
+# Topics that other work may add (issue 11): forwarded and drawn when they appear.
+# trajectory_ref (issue 14) is in the recorder's default set (topics.QUAD_TOPICS).
 GROUND_TRUTH_ODOM = 'ground_truth/odom'
-TRAJECTORY_REF = 'trajectory_ref'
+TRAJECTORY_REF = T.TRAJECTORY_REF
 WIND = 'wind'
-OPTIONAL_TOPICS = (GROUND_TRUTH_ODOM, TRAJECTORY_REF, WIND)
+OPTIONAL_TOPICS = (GROUND_TRUTH_ODOM, WIND)
 
 # Forwarded by default: the recorder's default set without the 500 Hz imu (DESIGN.md: an
 # outer-loop reader must not take a 500 Hz stream), plus the optional topics above.

@@ -75,7 +75,12 @@ def test_metrics_known_answers(metrics):
     assert pos['duration_s'] == pytest.approx(5.0)
     assert pos['tracking']['xy']['rms_m'] == pytest.approx(0.1, abs=1e-9)
     assert pos['tracking']['z']['max_m'] == pytest.approx(0.0, abs=1e-9)
-    assert traj['tracking']['z']['rms_m'] == pytest.approx(0.1, abs=1e-9)
+    assert pos['tracking']['reference'] == 'position_ref'
+    # a bag recorded before trajectory_ref existed: TRAJECTORY has no tracking numbers (the
+    # goal is not what it tracked), the overall pools the POSITION segment only
+    assert traj['tracking']['reference'] == 'trajectory_ref'
+    assert traj['tracking']['rms_m'] is None and traj['tracking']['n'] == 0
+    assert tr['n'] == 500
     # Energy: 4 rotors x 6 V x 2 A = 48 W; rotor 4 at 12 V for 1 s: +12 J; during [3,4) s
     # the rotors see 12 (13 clamped), 0 (-1 clamped), 6, 6 V: 48 W again. 10 s -> 492 J.
     assert m['overall']['electrical_energy_j'] == pytest.approx(492.0, abs=0.01)
