@@ -173,11 +173,32 @@ def metrics(m, t0: float, t1: float, waypoints: np.ndarray = SQUARE) -> Dict[str
     out['d50'] = out['d_wp1']
     out['d55'] = out['d_wp2']
     out['d_wp_max'] = max(out[f'd_wp{k}'] for k in range(len(waypoints)))
+    # each variant against its own reference (issue 14): what the vehicle was asked to be at
+    # each instant -- the navigation layer's trajectory_ref while it tracks one (LQT*: the
+    # straight-line ideal, LQT + plan: the timed Ho-Cook point), else the goal the position
+    # layer holds (POS: the waypoint being flown to, position_ref)
+    own = _own_reference_xy(m)[j]
+    e_own = np.linalg.norm(p - own, axis=1)
+    out['rms_own'] = float(np.sqrt(np.mean(e_own ** 2)))
+    out['max_own'] = float(np.max(e_own))
     # straight legs: RMS of the distance to the timed ideal while the ideal is on a leg
     legs = (tt - t0) <= ideal.duration_s
     out['rms_ideal_legs'] = float(np.sqrt(np.mean(np.sum((p[legs] - r_ideal[legs]) ** 2,
                                                          axis=1))))
     return out
+
+
+def _own_reference_xy(m) -> np.ndarray:
+    """(N, 2) the reference tracked at each runner log row: the navigation layer's
+    trajectory_ref where it computed one, the position layer's goal elsewhere."""
+    b, log = m.runner.log(), m.log()
+    n = len(b.t_s)
+    ref = b.position_ref[:, :2].copy()
+    tr = log.trajectory_ref[:n, :2]
+    k = min(n, tr.shape[0])
+    have = np.isfinite(tr[:k, 0])
+    ref[:k][have] = tr[:k][have]
+    return ref
 
 
 @functools.lru_cache(maxsize=None)
@@ -196,6 +217,8 @@ def run() -> ExperimentResult:
              ('sat_last_s', 'last saturated instant after start [s]'),
              ('v_peak', 'peak horizontal speed [m/s]'), ('d50', 'min distance to (5,0) [m]'),
              ('d55', 'min distance to (5,5) [m]'), ('d_wp_max', 'worst waypoint miss [m]'),
+             ('rms_own', 'RMS error vs its own reference (xy) [m]'),
+             ('max_own', 'max error vs its own reference (xy) [m]'),
              ('rms_ideal', 'RMS error vs timed ideal [m]'),
              ('rms_ideal_legs', 'RMS vs timed ideal while it moves (0-7.5 s) [m]'),
              ('dev_poly', 'max deviation from polyline [m]'), ('x_max', 'x_max [m]'),
@@ -267,6 +290,11 @@ def run() -> ExperimentResult:
     ]
     notes = ['Window: POS from the first waypoint request to the last waypoint reached; LQT '
              'runs from the mission start to the end of the horizon (reference + 8 s hold).',
+             'Own reference: what each variant was asked to be at each instant, the reference a '
+             'bag records for it and quad-bag metrics scores it against -- POS: the goal '
+             '(position_ref, the waypoint being flown to, a step); LQT*: the straight-line '
+             'ideal at 2 m/s (trajectory_ref); LQT + plan: the timed Ho-Cook point '
+             '(trajectory_ref); after the handover, the final waypoint held.',
              'E_u uses the commanded tilt seen by the angle layer (position-layer output in POS, '
              'LQT output after the 8 deg clamp), |(u_x, u_y)| = |(roll_ref, pitch_ref)|.',
              f'The section 9.3 plan (no refinement) reaches {L["ref_abs_max"]:.2f} m, outside '
