@@ -37,6 +37,7 @@ SCRIPTS = [
     ('e3_imbalance', 'E3: rotor imbalance, acceptance checks'),
     ('fig15_imbalance', 'Fig. 15: imbalanced rotors 1&2 move x, 2&3 move y'),
     ('e4_flip', 'E4: the flip in isolation, acceptance checks and figures'),
+    ('e5_mission_3d', 'E5 (issue 14): a mission that flies its z; the climb as step and ramp'),
 ]
 NAMES = [n for n, _ in SCRIPTS]
 #: the figure-only scripts are drawn by their experiment's figures() already
