@@ -76,7 +76,7 @@ class HeightControllerNode(LayerNode):
         self.pub_state = self.pub(String, topics.state_topic('height'), qos.LATCHED)
         self.sub(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
         self.sub(PoseStamped, topics.POSITION_REF, self._on_ref, qos.COMMAND)
-        self.sub(Odometry, topics.TRAJECTORY_REF, self._on_traj, qos.SENSOR)
+        self.guarded_sub(Odometry, topics.TRAJECTORY_REF, self._on_traj, qos.SENSOR)
         self.sub(String, topics.MODE, self._on_mode, qos.LATCHED)
         self.timer(0.05, self._watchdog)
 

@@ -46,6 +46,8 @@ COMMON_PARAMS = [
     Param('integrity.attitude_cmd', [''], 'Nodes allowed to publish attitude_cmd',
           read_only=True),
     Param('integrity.thrust_cmd', [''], 'Nodes allowed to publish thrust_cmd', read_only=True),
+    Param('integrity.trajectory_ref', [''], 'Nodes allowed to publish trajectory_ref',
+          read_only=True),
 ]
 
 
@@ -87,7 +89,9 @@ class LayerNode(ManagedNode):
             self.resolve_topic_name(topics.ATTITUDE_CMD):
                 [n for n in c['integrity.attitude_cmd'] if n],
             self.resolve_topic_name(topics.THRUST_CMD):
-                [n for n in c['integrity.thrust_cmd'] if n]}, self.on_trust_changed)
+                [n for n in c['integrity.thrust_cmd'] if n],
+            self.resolve_topic_name(topics.TRAJECTORY_REF):
+                [n for n in c['integrity.trajectory_ref'] if n]}, self.on_trust_changed)
         self.counts: dict[str, int] = {}
         self.guarded_sub(Bool, topics.enable_topic(self.LAYER), self._on_enable, qos.LATCHED)
         self.configure_layer()

@@ -13,6 +13,7 @@
   ros__parameters:
     integrity.enable: [executive]
     integrity.position_ref: [executive]
+    integrity.trajectory_ref: [navigation]
 /**/position_controller:
   ros__parameters:
     integrity.enable: [executive]

@@ -102,6 +102,7 @@ class Operator:
         self.loop_states = []
         self.nav_states = []
         self.plans = []
+        self.traj = []      # trajectory_ref: (stamp [s], x, y, z, vx, vy, vz, mode label)
         self.angle_enable = probe.collect(Bool, '/quad/angle/enable', qos.LATCHED)
         self.diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
         n.create_subscription(Odometry, '/quad/odom', self._on_odom, qos.SENSOR)
@@ -111,6 +112,7 @@ class Operator:
         n.create_subscription(String, '/quad/navigation/state',
                               lambda m: self.nav_states.append(m.data), qos.LATCHED)
         n.create_subscription(Path, '/quad/planned_path', self.plans.append, qos.LATCHED)
+        n.create_subscription(Odometry, '/quad/trajectory_ref', self._on_traj, qos.SENSOR)
         self.pub_goal = n.create_publisher(PoseStamped, '/quad/goal_pose', qos.COMMAND)
         self.pub_wp = n.create_publisher(Path, '/quad/waypoints', qos.COMMAND)
         self.pub_joy = n.create_publisher(Joy, '/joy', qos.COMMAND)
@@ -129,6 +131,11 @@ class Operator:
 
     def _on_mode(self, msg: String) -> None:
         self.modes.append((self.t, msg.data))
+
+    def _on_traj(self, msg: Odometry) -> None:
+        p, v = msg.pose.pose.position, msg.twist.twist.linear
+        self.traj.append((stamp_to_ns(msg.header.stamp) * 1e-9, p.x, p.y, p.z, v.x, v.y, v.z,
+                          self.mode))
 
     @property
     def t(self) -> float:
@@ -541,6 +548,25 @@ def test_goal_mission_land_and_refusals(nav_op):
           f'{len(plan.poses)} planned poses')
     assert max(reach) < 0.25, reach
     assert max(abs(r[3] - 3.0) for r in flown) < 0.2
+    # trajectory_ref (issue 14) on the wire throughout TRAJECTORY: stamped with odom at 100 Hz
+    # (a loaded machine may drop a sample or two), continuous (at most v_max = 2 m/s x the stamp
+    # step), its twist consistent with its motion (C1), at the mission height, and silent after
+    traj_odom = [r for r in flown if r[5].startswith('TRAJECTORY')]
+    ref = [r for r in op.traj if r[0] >= t_mission]
+    assert traj_odom and ref, (len(traj_odom), len(ref))
+    t_a, t_b = traj_odom[0][0], traj_odom[-1][0]
+    during = [r for r in ref if t_a <= r[0] <= t_b]
+    assert len(during) >= 0.9 * (t_b - t_a) / 0.01, (len(during), t_b - t_a)
+    for r0, r1 in zip(during, during[1:]):
+        dt = r1[0] - r0[0]
+        assert 0.0 < dt <= 0.1 + 1e-6, (r0[0], dt)
+        step = math.dist(r0[1:3], r1[1:3])
+        assert step <= 2.0 * dt + 1e-6, (r0[0], step, dt)
+        mean_v = [(a + b) / 2 for a, b in zip(r0[4:6], r1[4:6])]
+        assert math.dist([(b - a) / dt for a, b in zip(r0[1:3], r1[1:3])], mean_v) < 0.02
+    assert max(abs(r[3] - 3.0) for r in during) < 0.05     # the held (mission) height
+    assert math.hypot(during[-1][1] - 1.0, during[-1][2] - 1.5) < 0.01
+    assert not [r for r in ref if r[0] > t_b + 0.1 and r[7].startswith('POSITION')]
     op.refused('execute_mission', 'no planned mission')   # the plan was consumed
 
     # land

@@ -189,3 +189,89 @@ def test_path_deviation_diag_energy_and_header_time(tmp_path):
     assert m['overall']['path_deviation']['n'] == traj['path_deviation']['n'] == 801
     assert traj['electrical_energy_diag_j'] == pytest.approx(48.0 * 8, abs=1e-6)
     assert m['overall']['electrical_energy_diag_j'] == pytest.approx(480.0, abs=1e-6)
+
+
+@pytest.fixture(scope='module')
+def traj_bag(tmp_path_factory):
+    """Issue 14's first-user flight, shortened: POSITION holds the goal x = 2 m for 2 s, then
+    TRAJECTORY flies a planned line back to x = 0 (trajectory_ref moves at 0.5 m/s, odom 0.1 m
+    behind it in y), then FLY_BY_WIRE (the integrated velocity reference, odom 0.2 m off in z).
+    position_ref stays at the goal x = 2 m throughout, as the executive publishes it."""
+    path = tmp_path_factory.mktemp('t') / 'flight'
+    with SyntheticBag(path) as b:
+        b.string('mode', 0, 'POSITION:HOLD')
+        b.pose('position_ref', 0, (2.0, 0.0, 3.0))
+        b.string('mode', 2 * S, 'TRAJECTORY')
+        b.string('mode', 6 * S, 'FLY_BY_WIRE:ACTIVE')
+        for k in range(801):
+            t = k * DT
+            if t < 2 * S:
+                ref, off = None, (0.05, 0.0, 0.0)
+                pos = (2.05, 0.0, 3.0)
+            elif t < 6 * S:
+                ref = (2.0 - 0.5 * (t - 2 * S) / S, 0.0, 3.0)
+                off = (0.0, 0.1, 0.0)
+            else:
+                ref = (0.0, 0.3 * (t - 6 * S) / S, 3.0)
+                off = (0.0, 0.0, 0.2)
+            if ref is not None:
+                b.trajectory_ref(t, ref, (-0.5, 0.0, 0.0))
+                pos = tuple(r + o for r, o in zip(ref, off))
+            b.odom(t, pos)
+    return path
+
+
+def test_each_segment_is_scored_against_the_reference_it_tracks(traj_bag):
+    m = analyze.flight_metrics(analyze.load_flight(traj_bag))
+    pos, traj, fbw = m['segments']
+    assert pos['tracking']['reference'] == 'position_ref'
+    assert pos['tracking']['rms_m'] == pytest.approx(0.05, abs=1e-9)
+    # TRAJECTORY: 0.1 m from trajectory_ref, although the goal (x = 2) is up to 2 m away
+    assert traj['tracking']['reference'] == 'trajectory_ref'
+    assert traj['tracking']['rms_m'] == pytest.approx(0.1, abs=1e-9)
+    assert traj['tracking']['max_m'] == pytest.approx(0.1, abs=1e-9)
+    assert traj['tracking']['n'] == 400
+    assert fbw['tracking']['reference'] == 'trajectory_ref'
+    assert fbw['tracking']['z']['rms_m'] == pytest.approx(0.2, abs=1e-9)
+    overall = m['overall']['tracking']
+    assert overall['reference'] == 'per segment' and overall['n'] == 801
+    assert overall['max_m'] == pytest.approx(0.2, abs=1e-9)
+    f = analyze.load_flight(traj_bag)
+    np.testing.assert_allclose(f.trajectory_ref['vel'][0], (-0.5, 0.0, 0.0), atol=1e-12)
+    text = analyze.format_metrics(m)
+    rows = {ln.split()[0]: ln for ln in text.splitlines()
+            if ln.startswith(('POSITION', 'TRAJECTORY', 'FLY_BY_WIRE'))}
+    assert ' goal ' in rows['POSITION:HOLD'] and ' traj ' in rows['TRAJECTORY']
+    assert '0.100' in rows['TRAJECTORY'] and '2.0' not in rows['TRAJECTORY'].split('traj')[1][:20]
+
+
+def test_an_older_bag_shows_dashes_for_the_tracking_of_trajectory(flight_bag):
+    text = analyze.format_metrics(analyze.flight_metrics(analyze.load_flight(flight_bag)))
+    row = [ln for ln in text.splitlines() if ln.startswith('TRAJECTORY')][0]
+    cells = row.split()
+    i = cells.index('traj')
+    assert cells[i + 1] == '-' and cells[i + 2] == '-', row
+
+
+def test_states_plot_draws_trajectory_ref_and_the_goal_only_where_tracked(traj_bag, tmp_path,
+                                                                          monkeypatch):
+    from quad_msgs_tools.bag import plot
+    seen = {}
+
+    def keep(fig):
+        seen.setdefault('figs', []).append(fig)
+    monkeypatch.setattr(plot.plt, 'close', keep)
+    flight = analyze.load_flight(traj_bag)
+    plot.plot_states(flight, tmp_path / 'states.png')
+    plot.plot_path3d(flight, tmp_path / 'path3d.png')
+    states, path3d = seen['figs']
+    ax_x = [a for a in states.axes if a.get_ylabel() == 'x [m]'][0]
+    lines = {ln.get_label(): ln for ln in ax_x.get_lines()}
+    tr = lines['trajectory_ref']
+    assert tr.get_xdata()[0] == pytest.approx(2.0) and tr.get_ydata()[-1] == pytest.approx(0.0)
+    goal = lines['goal (position_ref)']
+    gx, gy = np.asarray(goal.get_xdata()), np.asarray(goal.get_ydata(), dtype=float)
+    assert np.all(np.isfinite(gy[(gx > 0.1) & (gx < 1.9)]))     # POSITION: the goal, a step
+    assert np.all(np.isnan(gy[(gx > 2.1) & (gx < 7.9)]))        # not where it is not tracked
+    labels = [ln.get_label() for ln in path3d.axes[0].get_lines()]
+    assert 'trajectory_ref' in labels and 'position_ref (goal)' in labels
