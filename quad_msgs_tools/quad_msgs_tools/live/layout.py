@@ -29,6 +29,7 @@ LAYOUT_FILE = REPO / 'ros2_ws' / 'config' / 'foxglove_layout.json'
 
 MEASURED = '#4e98e2'
 REFERENCE = '#f5774d'
+TRACKED = '#3ca03c'     # trajectory_ref: the reference layer 4 tracks (issue 14)
 ROTORS = ('#e34948', '#4fb34f', '#4e98e2', '#d08c2a')
 
 
@@ -54,7 +55,7 @@ def build_layout(namespace: str = T.NAMESPACE) -> dict[str, Any]:
     def t(name: str) -> str:
         return C.absolute(name, namespace)
 
-    odom, ref = t(T.ODOM), t(T.POSITION_REF)
+    odom, ref, traj = t(T.ODOM), t(T.POSITION_REF), t(T.TRAJECTORY_REF)
     att, motors, mode = t(T.ATTITUDE_CMD), t(T.MOTOR_CMD), t(T.MODE)
     configs: dict[str, Any] = {}
     configs['3D!quad'] = {
@@ -72,6 +73,7 @@ def build_layout(namespace: str = T.NAMESPACE) -> dict[str, Any]:
             t(T.PLANNED_PATH): {'visible': True},
             t(T.WAYPOINTS): {'visible': True},
             ref: {'visible': True},
+            traj: {'visible': True},
         },
         'layers': {'grid': {'visible': True, 'frameId': T.WORLD_FRAME, 'size': 20,
                             'divisions': 20, 'lineWidth': 1, 'color': '#248eff40',
@@ -80,9 +82,10 @@ def build_layout(namespace: str = T.NAMESPACE) -> dict[str, Any]:
         'imageMode': {},
     }
     for axis in ('x', 'y', 'z'):
-        configs[f'Plot!{axis}'] = _plot(f'{axis} [m]: odom vs position_ref', [
+        configs[f'Plot!{axis}'] = _plot(f'{axis} [m]: odom vs position_ref and trajectory_ref', [
             _series(f'{odom}.pose.pose.position.{axis}', f'{axis} odom', MEASURED),
-            _series(f'{ref}.pose.position.{axis}', f'{axis} reference', REFERENCE)])
+            _series(f'{ref}.pose.position.{axis}', f'{axis} goal (position_ref)', REFERENCE),
+            _series(f'{traj}.pose.pose.position.{axis}', f'{axis} trajectory_ref', TRACKED)])
     configs['Plot!attitude'] = _plot('roll, pitch [deg]: odom vs attitude_cmd', [
         _series(f'{odom}.pose.pose.orientation.@rpy.roll.@degrees', 'roll', '#4e98e2'),
         _series(f'{att}.quaternion.@rpy.roll.@degrees', 'roll cmd', '#9fc9f3'),

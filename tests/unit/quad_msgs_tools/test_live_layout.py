@@ -62,6 +62,7 @@ def test_layout_paths_resolve_in_the_message_types():
     from quad_msgs_tools.bag.record import jazzy_typestore
     ts = jazzy_typestore()
     types = {C.absolute(T.ODOM): 'nav_msgs/msg/Odometry',
+             C.absolute(T.TRAJECTORY_REF): 'nav_msgs/msg/Odometry',
              C.absolute(T.POSITION_REF): 'geometry_msgs/msg/PoseStamped',
              C.absolute(T.ATTITUDE_CMD): 'geometry_msgs/msg/QuaternionStamped',
              C.absolute(T.MOTOR_CMD): 'sensor_msgs/msg/JointState',
