@@ -271,3 +271,18 @@ def test_bag_metrics_against_trajectory_ref_equal_the_twin(mission_3d, tmp_path)
     text = format_metrics(met)
     row = [ln for ln in text.splitlines() if ln.startswith('TRAJECTORY')][0]
     assert ' traj ' in row, row
+
+
+def test_a_3d_mission_cancelled_midway_holds_the_height_it_is_at():
+    from quad_plant.core.params import os4_params
+    m = bm.MissionRunner(os4_params(), [bm.mission(1.0, WAYPOINTS_3D),
+                                        bm.request(9.0, 'set_position')],
+                         initial_position_m=(0.0, 0.0, 3.0))
+    m.run_until(9.0)
+    z_cancel = float(m.runner.state[2])
+    assert 3.5 < z_cancel < 5.0          # climbing towards (4, 0, 5)
+    m.run_until(16.0)
+    b = m.runner.log()
+    assert m.mode.value == 'POSITION'
+    late = b.state[b.t_s >= 12.0, 2]
+    assert np.max(np.abs(late - z_cancel)) < 0.15, (z_cancel, late.min(), late.max())
