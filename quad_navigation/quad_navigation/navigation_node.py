@@ -165,7 +165,7 @@ class NavigationNode(ManagedNode):
             self.enabled = bool(msg.data)
             self.get_logger().info(f'navigation {"enabled" if self.enabled else "disabled"}')
             if not self.enabled:
-                self.nav.stop_tracking('disabled')
+                self.nav.disabled()
                 self._apply()
 
     def _on_mode(self, msg: String) -> None:

@@ -429,7 +429,7 @@ class MissionRunner:
                 if name in ('angle', 'height', 'position'):
                     r.enable(**{name: en[name]})
                 elif name == 'navigation' and not en[name]:
-                    self.navigation.stop_tracking('disabled')
+                    self.navigation.disabled()
                 elif name == 'looping':
                     self.loop.set_enabled(en[name], t)
                     self._apply_loop(t)

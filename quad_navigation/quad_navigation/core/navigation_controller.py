@@ -194,6 +194,12 @@ class NavigationController:
     def velocity_ref_fresh(self, t_s: float) -> bool:
         return self.v_ref_t is not None and t_s - self.v_ref_t <= self.cfg.velocity_ref_timeout_s
 
+    def disabled(self) -> None:
+        """The executive switched the layer off: a mission is cancelled and the integrated
+        fly-by-wire reference starts again at the vehicle on the next enable."""
+        self.stop_tracking('disabled')
+        self.fbw_ref_xy = None
+
     def stop_tracking(self, why: str) -> None:
         """Cancel a mission being flown (disabled, mode left TRAJECTORY)."""
         if self.tracker is not None:
