@@ -5,8 +5,9 @@ the script ends none of those PIDs may be alive. The fly test checks the metrics
 computes from the recorded bag: every waypoint passed within 0.25 m (MODEL_SPEC 9.3 C3), no
 odom or rotor_state message lost by the recorder (the bag holds exactly what the plant's own
 publish counters say it sent over a window of the flight; imu: every loss counted by the
-recorder, see the test), and the electrical energy integrated from the bag within 5 % of the
-plant's own counter.
+recorder, see the test), the electrical energy integrated from the bag within 5 % of the
+plant's own counter, and (issue 14) the mission's tracking error against the recorded
+trajectory_ref equal to the batch twin's within 1 cm.
 """
 import json
 import os
@@ -16,6 +17,7 @@ import signal
 import subprocess
 import time
 
+import numpy as np
 import pytest
 import yaml
 
@@ -113,6 +115,41 @@ def test_fly_script_records_and_scores_a_short_scenario(tmp_path, short_scenario
     e_bag, e_plant = m['overall']['electrical_energy_j'], m['overall']['electrical_energy_diag_j']
     assert abs(e_bag - e_plant) <= 0.05 * e_plant, (e_bag, e_plant)
     assert 'summary:' in res.stdout and 'waypoints' in res.stdout
+    _trajectory_ref_metrics_equal_the_twin(bag, short_scenario, m)
+
+
+def _trajectory_ref_metrics_equal_the_twin(bag: Path, scenario: Path, m: dict) -> None:
+    """Issue 14: the recorded mission scored against trajectory_ref (quad-bag metrics, the
+    TRAJECTORY segments) equals what the batch twin computes for the same mission within 1 cm
+    (the twin sends each request when the graph's executive accepted it, as test_graph_twin)."""
+    import tests_common  # noqa: F401 - puts the repository root on sys.path (experiments/)
+    from experiments.bag_flight import align_to_graph
+    from quad_msgs_tools.bag.analyze import load_flight, tracking_by_segment
+    from quad_msgs_tools.operator.scenario import load_scenario
+    from quad_navigation.core import batch_mission as bm
+    from quad_navigation.core.executive import Mode
+    from quad_plant.core.params import os4_params
+    segs = [s for s in m['segments'] if str(s['mode']).startswith('TRAJECTORY')]
+    assert segs and all(s['tracking']['reference'] == 'trajectory_ref' for s in segs), segs
+    fl = load_flight(bag)
+    graph = tracking_by_segment(fl, [(s['mode'], s['t_start_s'],
+                                      s['t_start_s'] + s['duration_s']) for s in segs])
+    sc = load_scenario(scenario)
+    tt, joy = bm.timetable_from_scenario(sc)
+    twin = bm.MissionRunner(os4_params(), align_to_graph(tt, fl.executive_transitions),
+                            joystick=joy, initial_position_m=(0.0, 0.0, 0.0),
+                            initial_mode=Mode.LANDED)
+    twin.run_until(sc.end_s)
+    b, log = twin.runner.log(), twin.log()
+    n = min(len(b.t_s), len(log.t_s))
+    k = np.array([mo.startswith('TRAJECTORY') for mo in log.mode[:n]])
+    e = np.linalg.norm(b.state[:n][k, 0:3] - log.trajectory_ref[:n][k, :3], axis=1)
+    rms, mx = float(np.sqrt(np.mean(e ** 2))), float(np.max(e))
+    print(f'TRAJECTORY vs trajectory_ref: graph bag rms {graph["rms_m"]:.4f} max '
+          f'{graph["max_m"]:.4f} m ({graph["n"]} samples), twin rms {rms:.4f} max {mx:.4f} m '
+          f'({int(k.sum())})')
+    assert abs(graph['rms_m'] - rms) <= 0.01 and abs(graph['max_m'] - mx) <= 0.01
+    assert abs(graph['n'] - int(k.sum())) <= 5
 
 
 def _plant_stream_counts(bag: Path) -> dict:
