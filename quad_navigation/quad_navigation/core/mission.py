@@ -1,8 +1,9 @@
 """Mission preparation and online LQT tracking (MODEL_SPEC sections 6.10, 8, 9.3).
 
 Glue between the planner and the tracker that the navigation node and the batch experiments
-share: prepare_mission() turns planar waypoints into a sampled reference (the Ho-Cook plan
-for LQT, the constant-speed polyline for LQT*) and precomputes the LQT; MissionTracker gives
+share: prepare_mission() turns waypoints (planar, or 3-D: z planned with x and y) into a sampled
+reference (the Ho-Cook plan for LQT, the constant-speed polyline for LQT*; position, velocity
+and acceleration, ``MissionPlan.reference_point``) and precomputes the LQT of x and y; MissionTracker gives
 the clamped attitude references at mission time t; PositionWaypointStepper is the E2 "POS"
 variant (next waypoint when |e| < 0.1 m and |v| < 0.2 m/s).
 
@@ -153,7 +154,7 @@ def prepare_mission(waypoints_xy, variant: MissionVariant = MissionVariant.LQT,
                     q=TABLE3_Q, r=TABLE3_R, p=TABLE3_P, ts_s: float = TS_S,
                     hold_s: float = HOLD_S, workspace_limit_m=None, handover: bool = False,
                     handover_gain_rtol: float = FADE_GAIN_RTOL) -> MissionPlan:
-    """Plan and precompute a planar mission.
+    """Plan and precompute a mission (planar, or with its z planned).
 
     Args:
         waypoints_xy: (m, 2) waypoints [m] (world x, y), or (m, 3) with z: z(t) is then planned
