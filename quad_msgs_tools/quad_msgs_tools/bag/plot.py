@@ -144,14 +144,13 @@ def plot_path3d(flight: Flight, out: Path) -> Path:
     r = flight.position_ref
     if len(r):
         ax.plot(*r['pos'].T, ls='--', lw=0.9, color='tab:red', label='position_ref (goal)')
-    tr = flight.trajectory_ref
-    if len(tr):
-        for k, (a, b) in enumerate(_runs(tr.t)):
-            ax.plot(*tr['pos'][a:b].T, lw=0.9, color='tab:green',
-                    label='trajectory_ref' if k == 0 else None)
     for k, (_t, pos, _yaw) in enumerate(flight.planned_path[-1:]):
         if len(pos):
-            ax.plot(*pos.T, lw=0.9, color='tab:orange', label='planned_path')
+            ax.plot(*pos.T, lw=0.9, ls=':', color='tab:orange', label='planned_path')
+    tr = flight.trajectory_ref     # over planned_path (the same curve, timed): drawn after it
+    for k, (a, b) in enumerate(_runs(tr.t)):
+        ax.plot(*tr['pos'][a:b].T, lw=1.0, color='tab:green',
+                label='trajectory_ref' if k == 0 else None)
     for k, (_t, pos, _yaw) in enumerate(flight.waypoints[-1:]):
         if len(pos):
             ax.scatter(*pos.T, marker='x', s=40, color='tab:purple', label='waypoints')
