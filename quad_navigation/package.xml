@@ -17,6 +17,10 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <!-- quad-sweep, engine dask: Dask distributed has no rosdep key: pip install distributed -->
+  <!-- quad-sweep, Parquet tables (optional): pip install pyarrow -->
   <exec_depend>quad_plant</exec_depend>
   <exec_depend>quad_control</exec_depend>
   <exec_depend>quad_msgs_tools</exec_depend>

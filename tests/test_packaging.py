@@ -32,10 +32,13 @@ MODULE_KEYS = {
     'compression': None,                  # compression.zstd: standard library from Python 3.14
     'websockets': 'python3-websockets',   # live/client.py
     'google': 'python3-protobuf',         # google.protobuf, live/client.py
+    'tqdm': 'python3-tqdm',               # core/sweep.py: the sweep's progress bar
 }
 # Modules without any rosdep key: package.xml names their pip package in a comment instead.
 PIP_ONLY = {
     'foxglove': 'foxglove-sdk',           # live_view (optional node)
+    'distributed': 'distributed',         # quad-sweep --engine dask (core/sweep.py)
+    'pyarrow': 'pyarrow',                 # quad-sweep --out *.parquet (optional, lazily)
 }
 ROS_MODULES = ('rclpy', 'ament_index_python')
 ROS_SUFFIXES = ('_msgs', '_srvs', '_interfaces')
