@@ -48,26 +48,41 @@ _SP = (-1.0, -1.0, 1.0, 1.0)   # pitch signs per rotor
 _SY = (-1.0, 1.0, -1.0, 1.0)   # yaw signs per rotor
 
 
+def _thrust_table(params: VehicleParams, u: np.ndarray) -> np.ndarray:
+    """Steady thrust per rotor on the voltage grid u, made strictly increasing (read-only)."""
+    _, thrust = static_characteristic(params, u)
+    thrust = np.maximum.accumulate(np.asarray(thrust, dtype=float))
+    # strictly increasing for the inverse (T(0) = 0 plateau guard)
+    thrust = thrust + np.arange(u.size) * 1e-12
+    thrust.setflags(write=False)
+    return thrust
+
+
 class StaticCharacteristic:
     """Tabulated steady-state thrust per rotor T(u) in hover air, and its inverse V(T).
 
     The table is built once from ``quad_plant.core.trim.static_characteristic`` on a fine voltage
-    grid (vectorised), and checked against ``voltage_for_thrust`` at the hover point; per-tick
-    look-ups are then a scalar linear interpolation (about 1 us), so forward and inverse are exact
+    grid (a root solve per point: 0.25-1.7 s) and kept in the design cache
+    (``design_cache.cached``: memory and disk, keyed by the full parameters, the grid and the
+    sources), and checked against ``voltage_for_thrust`` at the hover point; per-tick look-ups
+    are then a scalar linear interpolation (about 1 us), so forward and inverse are exact
     inverses of each other (a thrust command round-trips to the same voltage).
 
     Args:
         params: vehicle parameters.
         n_points: table size over [0, U_max].
+        cache: take the table from the design cache (False: always compute it).
     """
 
-    def __init__(self, params: VehicleParams, n_points: int = 481) -> None:
+    def __init__(self, params: VehicleParams, n_points: int = 481, cache: bool = True) -> None:
         self.u_max_v = float(params.u_max_v)
         u = np.linspace(0.0, self.u_max_v, n_points)
-        _, thrust = static_characteristic(params, u)
-        thrust = np.maximum.accumulate(np.asarray(thrust, dtype=float))
-        # strictly increasing for the inverse (T(0) = 0 plateau guard)
-        thrust = thrust + np.arange(n_points) * 1e-12
+        if cache:     # the table depends on params and n_points only: one disk cache entry
+            from quad_control.core.design_cache import cached  # noqa: PLC0415
+            thrust = cached('characteristic', params, ('static_characteristic', n_points),
+                            lambda: _thrust_table(params, u))
+        else:
+            thrust = _thrust_table(params, u)
         self.u_grid_v = u
         self.thrust_grid_n = thrust
         self.thrust_max_n = float(thrust[-1])

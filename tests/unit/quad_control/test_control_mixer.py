@@ -130,3 +130,25 @@ def test_bad_configuration_and_scale(os4):
         Mixer(replace(os4, configuration='+'))
     with pytest.raises(ValueError):
         Mixer(os4, rotor_scale_compensation=(1.0, 0.0, 1.0, 1.0))
+
+
+def test_the_table_is_persisted_by_content_and_equals_a_fresh_build(os4, tmp_path, monkeypatch):
+    """The 481-point table comes from the design cache on disk (keyed by the full parameters):
+    bit-equal to a fresh root-solve build, reused by an equal parameter set (another object),
+    and computed again for a changed field."""
+    from quad_control.core import design_cache, mixer as mx
+    monkeypatch.setenv('QUAD_CACHE_DIR', str(tmp_path))
+    monkeypatch.setattr(design_cache, '_MEMORY', {})
+    fresh = StaticCharacteristic(os4, cache=False)
+    first = StaticCharacteristic(os4)
+    assert len(list(tmp_path.glob('characteristic_*.pkl'))) == 1
+    np.testing.assert_array_equal(first.thrust_grid_n, fresh.thrust_grid_n)
+    calls = []
+    real = mx._thrust_table
+    monkeypatch.setattr(mx, '_thrust_table', lambda p, u: calls.append(1) or real(p, u))
+    monkeypatch.setattr(design_cache, '_MEMORY', {})         # a new process: disk only
+    again = StaticCharacteristic(replace(os4))               # equal, not the same object
+    assert calls == [] and again.voltage(1.3) == fresh.voltage(1.3)
+    lower = StaticCharacteristic(replace(os4, u_max_v=os4.u_max_v - 1.0))
+    assert calls == [1] and lower.thrust_max_n < fresh.thrust_max_n
+    assert len(list(tmp_path.glob('characteristic_*.pkl'))) == 2
