@@ -36,6 +36,7 @@ SCRIPTS = [
     ('table3_bryson', 'Table 3: Bryson (10) + iteration (11) on the vehicle; E2 with both'),
     ('e3_imbalance', 'E3: rotor imbalance, acceptance checks'),
     ('fig15_imbalance', 'Fig. 15: imbalanced rotors 1&2 move x, 2&3 move y'),
+    ('e3_sweep', 'E3 as a sweep: delta -15 % ... +15 % on rotors 1&2 and 2&3 (62 flights)'),
     ('e4_flip', 'E4: the flip in isolation, acceptance checks and figures'),
 ]
 NAMES = [n for n, _ in SCRIPTS]

@@ -9,7 +9,8 @@ runner.*, navigation.*, scenario.*; see quad_navigation.core.sweep)::
     quad-sweep --scenario square --grid rotor_scale.1,rotor_scale.2=0.85:1.15:31
     quad-sweep --scenario step --set wind.speed_m_s=3 --set wind.turbulence=light \\
                --mc wind.seed=integers:0:1000000 --samples 200 --seed 7
-    quad-sweep --scenario ros2_ws/scenarios/default_mission.yaml --grid design.angle_rise_time_s=0.2,0.3
+    quad-sweep --scenario ros2_ws/scenarios/default_mission.yaml \\
+               --grid design.angle_rise_time_s=0.2,0.3
     quad-sweep ... --engine dask --scheduler tcp://10.0.0.5:8786
 
 Grid values: ``lo:hi:n`` (n values, both ends included) or ``v1,v2,...``; names joined by

@@ -75,9 +75,9 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 __all__ = ['Axis', 'Draw', 'SweepSpec', 'RunSetup', 'Flight', 'Scenario', 'StepScenario',
-           'SquareScenario', 'SCENARIOS', 'build_setup', 'flight_metrics', 'run_one',
-           'SweepTable', 'SweepResult', 'run_sweep', 'plot_sweep', 'METRICS', 'NAMESPACES',
-           'CRASH_SPEED_M_S', 'TILT_LIMIT_DEG']
+           'SquareScenario', 'MissionNotStarted', 'SCENARIOS', 'build_setup', 'flight_metrics',
+           'run_one', 'SweepTable', 'SweepResult', 'run_sweep', 'plot_sweep', 'describe',
+           'METRICS', 'NAMESPACES', 'CRASH_SPEED_M_S', 'TILT_LIMIT_DEG']
 
 NAMESPACES = ('vehicle', 'design', 'gains', 'rotor_scale', 'wind', 'runner', 'navigation',
               'scenario')
@@ -256,6 +256,10 @@ class Scenario:
                              rotor_scale=setup.rotor_scale, navigation_config=cfg, **kwargs)
 
 
+class MissionNotStarted(RuntimeError):
+    """A scenario's mission was never accepted (the run's outcome, reported in its row)."""
+
+
 class StepScenario(Scenario):
     """Hover at (0, 0, z0_m), one goal request at t_step_s to (x_m, y_m, z0_m + dz_m,
     yaw_deg) (the executive sequences z -> xy -> yaw), flown to duration_s."""
@@ -303,7 +307,9 @@ class SquareScenario(Scenario):
         while m.tracker is None and m.t_s < 10.0:
             m.run(0.1)
         if not m.missions:
-            raise RuntimeError('the mission did not start within 10 s')
+            why = [e[4] for e in m.events if e[2] == 'MISSION_EXECUTE' and not e[3]]
+            raise MissionNotStarted('the mission did not start within 10 s' +
+                                    (f'; the executive refused it: {why[-1]}' if why else ''))
         t0, plan = m.missions[0]
         t1 = t0 + plan.duration_s + 0.02
         m.run_until(t1 + float(o['hold_s']))
