@@ -52,8 +52,9 @@ the plateau before it and the end value, as E3). A run that raises (a refused pa
 mission that does not start, ...) is a row with ``status`` ``error`` and the exception in
 ``error``, its metrics NaN: the sweep goes on.
 
-Engines (:func:`run_sweep`): ``local``, a process pool (spawned processes, all cores by
-default; one worker: in this process), and ``dask``, the tasks on a Dask distributed cluster
+Engines (:func:`run_sweep`): ``local``, a process pool (all cores by default; workers forked
+from a fork server that has loaded the twin and the plant kernel, so they start warm; one
+worker: in this process), and ``dask``, the tasks on a Dask distributed cluster
 (``scheduler``: its address, or a ``distributed.Client``); the workers need this project
 installed (its virtual environment). Both run the same :func:`run_one` on the same task list and
 sort the rows by run index, and a run depends only on its task: the same sweep gives the same
@@ -596,8 +597,7 @@ def _local(tasks, workers: int, on_done: Callable) -> None:
             on_done(task[0], *run_one(task))
         return
     import concurrent.futures as cf  # noqa: PLC0415
-    import multiprocessing as mp  # noqa: PLC0415
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context('spawn')) as ex:
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context()) as ex:
         futs = {ex.submit(run_one, task): task for task in tasks}
         for fut in cf.as_completed(futs):
             task = futs[fut]
@@ -605,6 +605,19 @@ def _local(tasks, workers: int, on_done: Callable) -> None:
                 on_done(task[0], *fut.result())
             except Exception as e:  # noqa: BLE001 - a dead worker: the run failed
                 on_done(task[0], *_lost(task, e))
+
+
+def _pool_context():
+    """The pool's start method: a fork server that has imported the twin and loaded the
+    plant kernel (quad_navigation.core.sweep_worker), so workers fork warm and single-threaded;
+    spawn where there is no fork server (not POSIX)."""
+    import multiprocessing as mp  # noqa: PLC0415
+    try:
+        ctx = mp.get_context('forkserver')
+    except ValueError:
+        return mp.get_context('spawn')
+    ctx.set_forkserver_preload(['quad_navigation.core.sweep_worker'])
+    return ctx
 
 
 def _dask(tasks, scheduler: Any, on_done: Callable) -> int:
