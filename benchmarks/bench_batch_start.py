@@ -3,7 +3,9 @@
 Each run is a new interpreter that imports the batch runner, loads the vehicle file, builds a
 BatchRunner (design and mixer table from the caches) and flies a 1 m position step for 10 s of
 sim time. Printed: the wall time of the whole process (what a user waits for) and the child's
-own split: imports, BatchRunner() (design + mixer table + plant kernel), the flight.
+own split: imports, BatchRunner() (design + mixer table + plant kernel), the flight, and the
+child's CPU time (user + sys, from getrusage): on a loaded machine the wall time includes
+waiting for a core, and the CPU time is what the wall time is on an idle one.
 
     python benchmarks/bench_batch_start.py [--repeat 5] [--cold]
 
@@ -15,6 +17,7 @@ import argparse
 import json
 import os
 from pathlib import Path
+import resource
 import statistics
 import subprocess
 import sys
@@ -39,12 +42,16 @@ print(json.dumps({'imports_s': t1 - t0, 'construct_s': t2 - t1, 'flight_s': t3 -
 
 
 def one(env: dict) -> dict:
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     w0 = time.perf_counter()
     out = subprocess.run([sys.executable, '-c', CHILD], env=env, capture_output=True,
                          text=True, check=True)
     wall = time.perf_counter() - w0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     d = json.loads(out.stdout.strip().splitlines()[-1])
     d['wall_s'] = wall
+    # CPU time of the child (user + sys): what the wall time is on an idle core
+    d['cpu_s'] = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     return d
 
 
@@ -52,7 +59,7 @@ def summary(name: str, runs: list) -> None:
     def rng(k: str) -> str:
         v = sorted(r[k] for r in runs)
         return f'{statistics.median(v):.2f} s (range {v[0]:.2f}-{v[-1]:.2f})'
-    print(f'{name}: wall {rng("wall_s")}; imports {rng("imports_s")}, BatchRunner() '
+    print(f'{name}: wall {rng("wall_s")}, CPU {rng("cpu_s")}; imports {rng("imports_s")}, BatchRunner() '
           f'{rng("construct_s")}, 10 s flight {rng("flight_s")}')
 
 
