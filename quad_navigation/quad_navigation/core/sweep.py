@@ -13,7 +13,9 @@ Parameters (dotted names; a grid axis may set several names to the same value, e
 and 2 of the E3 imbalance)::
 
     vehicle.<field>          a VehicleParams field, applied as a vehicle-file override (the
-                             file's validation applies: a refused value fails that run)
+                             file's validation applies: a refused value fails that run); the
+                             plant, the mixer and the design all use the run's vehicle, as in
+                             the node graph (a new vehicle costs one design, cached on disk)
     design.<field>           a DesignTargets field: the controller is designed again for the
                              run (cached on disk by content, quad_control.core.design_cache)
     gains.<layer>.<field>    a gain of the derived design, layer angle / height / position,
@@ -710,12 +712,13 @@ def plot_sweep(table: SweepTable, path, parameters: Optional[Sequence[str]] = No
     group = varied[1] if len(varied) > 1 else None
     fig, axs = plt.subplots(len(metrics), 1, figsize=(8, 2.3 * len(metrics)), sharex=True,
                             squeeze=False)
-    groups = sorted({_key(r.get(group)) for r in table.rows}) if group else [None]
+    groups = sorted({_key(r.get(group)) for r in table.rows}, key=str) if group else [None]
+    xval = _axis_values([r.get(x) for r in table.rows])
     for ax, met in zip(axs[:, 0], metrics):
         for gi, g in enumerate(groups):
             rr = [r for r in table.rows if group is None or _key(r.get(group)) == g]
             ok = [r for r in rr if r['status'] == 'ok']
-            xs = np.array([float(r[x]) for r in ok]) if ok else np.zeros(0)
+            xs = np.array([xval(r[x]) for r in ok]) if ok else np.zeros(0)
             ys = np.array([float(r[met]) for r in ok]) if ok else np.zeros(0)
             order = np.argsort(xs, kind='stable')
             style = '.-' if not table.rows or 'sample' not in table.columns else '.'
@@ -723,22 +726,39 @@ def plot_sweep(table: SweepTable, path, parameters: Optional[Sequence[str]] = No
                     label=f'{group} = {g}' if group else None)
             cr = [r for r in ok if r.get('crash')]
             if cr:
-                ax.plot([float(r[x]) for r in cr], [float(r[met]) for r in cr], 'kx', ms=7,
+                ax.plot([xval(r[x]) for r in cr], [float(r[met]) for r in cr], 'kx', ms=7,
                         label='crash' if gi == 0 else None)
             bad = [r for r in rr if r['status'] != 'ok']
             if bad:
-                ax.plot([float(r[x]) for r in bad], [0.0] * len(bad), 'rv', ms=6,
+                ax.plot([xval(r[x]) for r in bad], [0.0] * len(bad), 'rv', ms=6,
                         label='failed run' if gi == 0 else None)
         ax.set_ylabel(met, fontsize=8)
         ax.grid(True)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7, loc='best')
     axs[-1, 0].set_xlabel(x)
+    if getattr(xval, 'labels', None):
+        axs[-1, 0].set_xticks(range(len(xval.labels)), xval.labels)
     n_bad = sum(r['status'] != 'ok' for r in table.rows)
     fig.suptitle(title or f'sweep: {len(table.rows)} runs, {n_bad} failed', fontsize=10)
     fig.tight_layout()
     fig.savefig(str(path), dpi=110)
     return fig
+
+
+def _axis_values(values: Sequence[Any]) -> Callable[[Any], float]:
+    """x position of a parameter value: the number itself, or the index of a category
+    (strings such as a turbulence class; the function then has ``labels``)."""
+    try:
+        [float(v) for v in values]
+        return float
+    except (TypeError, ValueError):
+        labels = sorted({str(v) for v in values})
+
+        def pos(v: Any) -> float:
+            return float(labels.index(str(v)))
+        pos.labels = labels  # type: ignore[attr-defined]
+        return pos
 
 
 def _key(v: Any) -> Any:

@@ -131,3 +131,18 @@ def test_plot_marks_the_failed_runs(two_engines, tmp_path):
     labels = [t.get_text() for ax in fig.axes for t in (ax.get_legend().get_texts()
                                                         if ax.get_legend() else [])]
     assert 'failed run' in labels
+
+
+def test_plot_takes_a_categorical_parameter(tmp_path):
+    """A string parameter (a turbulence class) is plotted by category, not refused."""
+    rows = [dict(run=i, status='ok', error='', **{'wind.turbulence': c}, tracking_rms_m=0.1 * i,
+                 overshoot_m=0.0, energy_j=1.0, E_u_deg2_s=2.0, crash=False)
+            for i, c in enumerate(['severe', 'light', 'moderate'])]
+    t = sw.SweepTable(['run', 'status', 'error', 'wind.turbulence', 'tracking_rms_m',
+                       'overshoot_m', 'energy_j', 'E_u_deg2_s', 'crash'], rows)
+    fig = sw.plot_sweep(t, tmp_path / 'c.png')
+    ticks = [x.get_text() for x in fig.axes[-1].get_xticklabels()]
+    assert ticks == ['light', 'moderate', 'severe']
+    line = fig.axes[0].get_lines()[0]
+    assert list(line.get_xdata()) == [0.0, 1.0, 2.0]
+    assert list(line.get_ydata()) == pytest.approx([0.1, 0.2, 0.0])
