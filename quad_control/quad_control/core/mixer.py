@@ -62,7 +62,7 @@ class StaticCharacteristic:
     """Tabulated steady-state thrust per rotor T(u) in hover air, and its inverse V(T).
 
     The table is built once from ``quad_plant.core.trim.static_characteristic`` on a fine voltage
-    grid (a root solve per point: 0.25-1.7 s) and kept in the design cache
+    grid (a root solve per point, 0.4-2 s) and kept in the design cache
     (``design_cache.cached``: memory and disk, keyed by the full parameters, the grid and the
     sources), and checked against ``voltage_for_thrust`` at the hover point; per-tick look-ups
     are then a scalar linear interpolation (about 1 us), so forward and inverse are exact

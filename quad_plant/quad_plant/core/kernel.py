@@ -22,7 +22,7 @@ from .rotor import (DEN_MAX, DEN_MIN, NEWTON_MAX_ITER, NEWTON_REL_TOL,
                     NEWTON_TOL_M_S, OMEGA_GUARD_RAD_S, SLOPE_EVERY, SLOPE_GIVEN, SLOPE_ONCE,
                     V_MIN_M_S)
 
-__all__ = ['rk4_step', 'rk4_steps_hold', 'evaluate', 'rotor_loads_nb']
+__all__ = ['rk4_step', 'rk4_steps_hold', 'evaluate', 'rotor_loads_nb', 'axial_inflow_nb']
 
 _JIT = dict(cache=True, nogil=True, error_model='numpy')
 _N_WORK = 141 + N_AUX
@@ -96,9 +96,35 @@ def _inflow_target(pf, omega, v_c, v_h, v, descent):
 
 
 @nb.njit(**_JIT)
+def axial_inflow_nb(pf, omega, v_c, descent):
+    """Compiled twin of rotor.axial_inflow: the closed-form axial root, or -1."""
+    vt = omega * pf[RADIUS]
+    sa = pf[SIGMA_A]
+    c0 = pf[THETA0] / 6.0 - pf[THETA_TW] / 8.0
+    k1 = 0.5 * sa * vt * vt * c0
+    k2 = sa * vt / 8.0
+    disc = (v_c - k2) * (v_c - k2) + 4.0 * k1
+    if disc < 0.0:
+        return -1.0
+    sq = math.sqrt(disc)
+    b = v_c + k2
+    v = 2.0 * (k1 - k2 * v_c) / (b + sq) if b > 0.0 else 0.5 * (sq - b)
+    c = k1 - k2 * (v_c + v)
+    if v < V_MIN_M_S or c < 0.0 or v + 0.5 * v_c < 0.0:
+        return -1.0
+    if descent and c > 1e-18 and v_c < -math.sqrt(c):
+        return -1.0
+    return v
+
+
+@nb.njit(**_JIT)
 def _solve_inflow(pf, omega, v_c, v_h, v_warm, descent, n_iter, tol, slope, slope_mode):
     if omega < OMEGA_GUARD_RAD_S:
         return 0.0, -1.0
+    if tol > 0.0 and v_h == 0.0:               # converged solve in axial flight: closed form
+        v_ax = axial_inflow_nb(pf, omega, v_c, descent)    # as the start (rotor.solve_inflow)
+        if v_ax > 0.0:
+            v_warm = v_ax
     vt = omega * pf[RADIUS]
     mu = v_h / vt
     mu2 = mu * mu

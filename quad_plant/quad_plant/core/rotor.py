@@ -16,7 +16,8 @@ from . import layout as L
 from .params import VehicleParams
 
 __all__ = ['RotorLoads', 'rotor_loads', 'ground_effect_factor', 'glauert_induced_velocity',
-           'glauert_branch', 'descent_ratio', 'bet_loads', 'solve_inflow', 'inflow_cap']
+           'glauert_branch', 'descent_ratio', 'bet_loads', 'solve_inflow', 'inflow_cap',
+           'axial_inflow']
 
 OMEGA_GUARD_RAD_S = 2.0     # below this rotor speed the loads are zero [PROP MODEL_SPEC 2.3]
 V_MIN_M_S = 1e-4            # floor of the induced velocity in the iterations [PROP 2.3]
@@ -204,8 +205,38 @@ def inflow_slope(pf, omega, v_c, v_h, v, f_v, descent, v_cap=math.inf):
     return (_inflow_target(pf, omega, v_c, v_h, v + d, descent) - f_v) / d
 
 
+def axial_inflow(pf, omega, v_c, descent):
+    """Closed-form root of v = F(v) in axial flight (V_h = 0), or -1 where there is none.
+
+    With mu = 0 the blade-element thrust is linear in v, T / (2 rho A) = k1 - k2 (V_c + v) with
+    k1 = sigma a (Omega R)^2 (theta_0 / 6 - theta_tw / 8) / 2 and k2 = sigma a Omega R / 8, and
+    momentum theory in the normal state is v (V_c + v) = T / (2 rho A): a quadratic,
+    v^2 + (V_c + k2) v + (k2 V_c - k1) = 0, whose root with v + V_c / 2 >= 0 is the fixed
+    point (written in the cancellation-free form). Returns -1 (not applicable: the iteration
+    decides) when the root has T < 0, lies below V_MIN, or falls where the VRS / WBS correction
+    acts (descent and V_c / v_h0 < -1): those branches stay with the iteration, unchanged.
+    """
+    vt = omega * pf[L.RADIUS]
+    sa = pf[L.SIGMA_A]
+    c0 = pf[L.THETA0] / 6.0 - pf[L.THETA_TW] / 8.0
+    k1 = 0.5 * sa * vt * vt * c0
+    k2 = sa * vt / 8.0
+    disc = (v_c - k2) * (v_c - k2) + 4.0 * k1
+    if disc < 0.0:
+        return -1.0
+    sq = math.sqrt(disc)
+    b = v_c + k2
+    v = 2.0 * (k1 - k2 * v_c) / (b + sq) if b > 0.0 else 0.5 * (sq - b)
+    c = k1 - k2 * (v_c + v)                 # T / (2 rho A) at the root
+    if v < V_MIN_M_S or c < 0.0 or v + 0.5 * v_c < 0.0:
+        return -1.0
+    if descent and c > 1e-18 and v_c < -math.sqrt(c):
+        return -1.0
+    return v
+
+
 def solve_inflow(pf, omega, v_c, v_h, v_warm, descent, n_iter, tol, slope=-1.0,
-                 slope_mode=SLOPE_EVERY):
+                 slope_mode=SLOPE_EVERY, axial_start=True):
     """Coupled inflow solve v = F(v) = v_ind(T(v)) (MODEL_SPEC 2.3 step 5, accelerated).
 
     The spec's damped fixed point v <- 0.5 v + 0.5 F(v) is the chord iteration
@@ -219,6 +250,10 @@ def solve_inflow(pf, omega, v_c, v_h, v_warm, descent, n_iter, tol, slope=-1.0,
     Args:
         n_iter: maximum iterations; tol: stop when |dv| < tol (tol = 0: exactly n_iter).
         slope: dF/dv to use with SLOPE_GIVEN. slope_mode: SLOPE_GIVEN / SLOPE_ONCE / SLOPE_EVERY.
+        axial_start: a converged solve (tol > 0) in axial flight (v_h = 0) starts from
+            :func:`axial_inflow` instead of v_warm: the same stop rule, so the same answer
+            within tol, in 2-3 iterations instead of 5 (False: the warm start, as before).
+            Fixed-budget solves (tol = 0, the RK4 step) always start from v_warm.
 
     Returns:
         (v_ind m/s, slope used last); (0, -1) when omega < 2 rad/s.
@@ -226,6 +261,10 @@ def solve_inflow(pf, omega, v_c, v_h, v_warm, descent, n_iter, tol, slope=-1.0,
     if omega < OMEGA_GUARD_RAD_S:
         return 0.0, -1.0
     v_cap = inflow_cap(pf, omega, v_c, v_h)
+    if axial_start and tol > 0.0 and v_h == 0.0:
+        v_ax = axial_inflow(pf, omega, v_c, descent)
+        if v_ax > 0.0:
+            v_warm = v_ax
     v = min(max(v_warm, V_MIN_M_S), v_cap)
     for it in range(n_iter):
         f = _inflow_target(pf, omega, v_c, v_h, v, descent)
