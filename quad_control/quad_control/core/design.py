@@ -45,7 +45,6 @@ import sys
 from typing import Optional, Tuple
 
 import numpy as np
-from scipy import linalg, optimize
 
 from quad_control.core.angle import AngleGains, ANGLE_LIMIT_RAD
 from quad_control.core.height import HeightAutomaton, HeightGains, HeightState
@@ -170,6 +169,19 @@ class ControllerDesign:
     climb_prediction: ClimbPrediction
     targets: DesignTargets = field(default_factory=DesignTargets)
 
+
+
+def _optimize():
+    """scipy.optimize, imported when a design is derived (0.5-1.2 s; a cached design never
+    needs it)."""
+    from scipy import optimize  # noqa: PLC0415
+    return optimize
+
+
+def _linalg():
+    """scipy.linalg, imported when a design is derived."""
+    from scipy import linalg  # noqa: PLC0415
+    return linalg
 
 # ---------------------------------------------------------------------------------------------
 # linear closed loops (state space) and step metrics
@@ -374,7 +386,7 @@ def identify_axis(params: VehicleParams, axis: int, guess: AxisModel,
         z0.append(guess.zero_gain_rad_s_per_v)
         lo.append(-100.0)
         hi.append(100.0)
-    sol = optimize.least_squares(lambda z: (model(z) - w) / scale, np.array(z0), bounds=(lo, hi))
+    sol = _optimize().least_squares(lambda z: (model(z) - w) / scale, np.array(z0), bounds=(lo, hi))
     rms = float(np.sqrt(np.mean(sol.fun ** 2)))
     if not sol.success or rms > 0.01:
         raise RuntimeError(f'identify_axis({axis}): poor fit (rms {rms:.3g})')
@@ -486,7 +498,7 @@ def design_cascade(k_plant: float, tau_m_s: float, rise_time_s: float,
             cost = float(r @ r)
             if cost < best[0]:
                 best = (cost, z)
-    sol = optimize.least_squares(resid, best[1], xtol=1e-12, ftol=1e-12, diff_step=1e-4)
+    sol = _optimize().least_squares(resid, best[1], xtol=1e-12, ftol=1e-12, diff_step=1e-4)
     r = resid(sol.x)
     if np.max(np.abs(r)) > 5e-3:
         raise RuntimeError(f'design_cascade: targets not met (residuals {r})')
@@ -582,7 +594,7 @@ def _position_discrete_plant(models: LinearModels, angle_gains: Tuple[float, flo
     m = np.zeros((6, 6))
     m[:5, :5] = a * dt_s
     m[:5, 5] = b * dt_s
-    e = linalg.expm(m)
+    e = _linalg().expm(m)
     return e[:5, :5], e[:5, 5]
 
 
@@ -630,7 +642,7 @@ def _kp_for_overshoot(models: LinearModels, angle_gains: Tuple[float, float], t_
     for kp in kps:
         fk = f(float(kp))
         if prev_f is not None and prev_f > 0.0 >= fk:
-            return float(optimize.brentq(f, prev_kp, float(kp), xtol=1e-7))
+            return float(_optimize().brentq(f, prev_kp, float(kp), xtol=1e-7))
         prev_kp, prev_f = float(kp), fk
     return None
 
@@ -665,7 +677,7 @@ def design_position(models: LinearModels, angle: AngleGains, targets: DesignTarg
     for (td0, _, o0), (td1, _, o1) in zip(fam[:-1], fam[1:]):
         if (o0 - target) * (o1 - target) < 0.0:  # first bracket: fastest member meeting it
             try:
-                t_d_best = float(optimize.brentq(sat_err, td0, td1, xtol=1e-3))
+                t_d_best = float(_optimize().brentq(sat_err, td0, td1, xtol=1e-3))
             except ValueError:
                 t_d_best = td0 if abs(o0 - target) < abs(o1 - target) else td1
             break

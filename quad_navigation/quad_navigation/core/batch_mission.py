@@ -178,7 +178,7 @@ def thrust_max_climbing(params, climb_m_s: float = 2.6, u_v: Optional[float] = N
     Motor torque balance eta r_g k_m (u - k_e Omega) / R_a = Q(Omega, v_c) solved for Omega
     with the blade-element rotor of quad_plant (MODEL_SPEC 2, 4.1).
     """
-    from scipy.optimize import brentq  # noqa: PLC0415
+    from quad_plant.core.roots import brentq  # noqa: PLC0415  (scipy's, without scipy)
     from quad_plant.core.rotor import rotor_loads  # noqa: PLC0415
 
     u = params.u_max_v if u_v is None else float(u_v)

@@ -8,10 +8,10 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from . import layout as L
 from .params import VehicleParams
+from .roots import brentq     # scipy's brentq, bit for bit, without importing scipy
 from .rotor import rotor_loads_pf
 
 __all__ = ['HoverTrim', 'PropulsionLinearization', 'hover_trim', 'static_characteristic',
