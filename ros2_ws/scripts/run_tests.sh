@@ -1,7 +1,64 @@
 #!/usr/bin/env bash
 # The test suite: unit tests of every core, node tests over real DDS processes, system tests.
 # Usage: ros2_ws/scripts/run_tests.sh [pytest args]   (installs the environment on first use)
+#
+# The whole suite runs in two lanes at once, each its own pytest session (its own ROS domain):
+#   graph lane  tests/node tests/system tests/fault  in the foreground, at normal priority: real
+#               processes on sim time, bounded by the graph's speed, not by the CPU alone;
+#   core lane   everything else (tests/unit, tests/mutation, tests/test_*.py: no DDS), at
+#               nice 19 in the background: it takes the CPU the graph leaves idle and yields it
+#               at once when a node wakes up (the graph tests are built to pass on a machine
+#               kept busy by two CPU burners, tests/conftest.py cpu_burners).
+# The core lane's report is printed after the graph lane's; the exit code is non-zero if
+# either lane failed. Naming tests (a path under tests/, a node id, -k, -m, --lf) runs one plain
+# pytest session on what is named, as `python -m pytest tests ARGS` did. QUAD_TEST_LANES=0 runs
+# the whole suite in one session.
 set -euo pipefail
 source "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/env.sh"
 cd "$QUAD_REPO"
-exec python -m pytest tests "$@"
+
+single=0
+if [ "${QUAD_TEST_LANES:-1}" = "0" ]; then single=1; fi
+for a in "$@"; do
+  case "$a" in
+    tests|tests/*|*::*|-k|-k*|-m|-m*|--lf|--last-failed|--deselect*|--co|--collect-only)
+      single=1 ;;
+  esac
+done
+if [ "$single" = "1" ]; then
+  if printf '%s\n' "$@" | grep -qE '^(tests|tests/.*|.*::.*)$'; then
+    exec python -m pytest "$@"
+  fi
+  exec python -m pytest tests "$@"
+fi
+
+# per-lane --basetemp (two sessions must not share one folder)
+graph_args=() core_args=()
+for a in "$@"; do
+  case "$a" in
+    --basetemp=*) graph_args+=("${a}/graph"); core_args+=("${a}/core") ;;
+    *) graph_args+=("$a"); core_args+=("$a") ;;
+  esac
+done
+mapfile -t core_paths < <(cd "$QUAD_REPO" && ls -d tests/unit tests/mutation tests/test_*.py \
+                            2>/dev/null)
+core_log="$(mktemp -t quad-core-lane.XXXXXX.log)"
+echo "[tests] core lane (${core_paths[*]}) at nice 19 in the background: $core_log"
+nice -n 19 python -m pytest "${core_paths[@]}" "${core_args[@]}" > "$core_log" 2>&1 &
+core_pid=$!
+# the core lane is ours: stopped with this script (Ctrl-C, a CI time-out), by its PID
+trap 'kill -INT "$core_pid" 2>/dev/null || true; wait "$core_pid" 2>/dev/null || true' \
+  INT TERM
+graph_rc=0
+echo "[tests] graph lane: tests/node tests/system tests/fault"
+python -m pytest tests/node tests/system tests/fault "${graph_args[@]}" || graph_rc=$?
+core_rc=0
+wait "$core_pid" || core_rc=$?
+trap - INT TERM
+echo
+echo "[tests] core lane report (tests/unit, tests/mutation, tests/test_*.py):"
+cat "$core_log"
+rm -f "$core_log"
+echo "[tests] graph lane exit $graph_rc, core lane exit $core_rc"
+if [ "$graph_rc" -ne 0 ]; then exit "$graph_rc"; fi
+exit "$core_rc"

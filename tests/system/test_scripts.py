@@ -75,16 +75,12 @@ def short_scenario(tmp_path) -> Path:
     return sc
 
 
-def test_fly_script_records_and_scores_a_short_scenario(tmp_path, short_scenario, ros_env):
-    run_dir = tmp_path / 'run'
-    # lockstep as a readiness signal, not a 20 ms wall deadline: on a loaded machine the plant
-    # waits for the angle layer's answer instead of flying on without it (costs wall time under
-    # load: the other graph tests keep the default)
-    graph = _short_graph(tmp_path, short_scenario, lockstep_timeout_s=1.0)
-    res = subprocess.run(['bash', str(FLY), '--graph', str(graph), '--run-dir', str(run_dir)],
-                         capture_output=True, text=True, env=ros_env, timeout=600)
-    out = res.stdout + res.stderr
-    assert res.returncode == 0, out[-4000:]
+def test_fly_script_records_and_scores_a_short_scenario(first_run_flight):
+    """The session's first-run flight of the short mission through fly.sh (one flight shared
+    with test_startup's cold-cache checks; tests/system/conftest.py), scored from its bag."""
+    fl = first_run_flight
+    run_dir, out = fl.run_dir, fl.out
+    assert fl.returncode == 0, out[-4000:]
     pids = _pids(out)
     assert {'recorder', 'plant_sim', 'executive', 'scenario'} <= set(pids), out
     assert not [n for n, p in pids.items() if _alive(p)], out
@@ -114,8 +110,8 @@ def test_fly_script_records_and_scores_a_short_scenario(tmp_path, short_scenario
     # V*I integrated from the bag against the plant's own counter: within 5 %
     e_bag, e_plant = m['overall']['electrical_energy_j'], m['overall']['electrical_energy_diag_j']
     assert abs(e_bag - e_plant) <= 0.05 * e_plant, (e_bag, e_plant)
-    assert 'summary:' in res.stdout and 'waypoints' in res.stdout
-    _trajectory_ref_metrics_equal_the_twin(bag, short_scenario, m)
+    assert 'summary:' in fl.stdout and 'waypoints' in fl.stdout
+    _trajectory_ref_metrics_equal_the_twin(bag, fl.scenario, m)
 
 
 def _trajectory_ref_metrics_equal_the_twin(bag: Path, scenario: Path, m: dict) -> None:

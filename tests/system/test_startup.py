@@ -11,7 +11,6 @@ checks and its honest reports.
 import json
 import os
 from pathlib import Path
-import shutil
 import subprocess
 
 import pytest
@@ -21,33 +20,6 @@ from tests_common import alive, pids_started, REPO, short_mission_scenario
 
 FLY = REPO / 'ros2_ws' / 'scripts' / 'fly.sh'
 RUN_GRAPH = REPO / 'ros2_ws' / 'scripts' / 'run_graph.sh'
-PACKAGES = ('quad_plant', 'quad_control', 'quad_navigation', 'quad_msgs_tools')
-
-
-def _fresh_copy(dest: Path) -> Path:
-    """The repository's files (tracked and new, not ignored) copied to ``dest``."""
-    files = subprocess.run(['git', 'ls-files', '-co', '--exclude-standard', '-z'], cwd=REPO,
-                           capture_output=True, check=True).stdout.split(b'\0')
-    for f in files:
-        if not f:
-            continue
-        src = REPO / f.decode()
-        if src.is_file():
-            (dest / f.decode()).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(src, dest / f.decode())
-    return dest
-
-
-def _env_for_copy(copy: Path, ros_env: dict, tmp: Path) -> dict:
-    env = dict(ros_env)
-    # the project's venv (its inputs are the copy's too, so set-up returns at once), but the
-    # copy's own code first on the path and empty numba and design caches
-    env['QUAD_VENV'] = os.environ.get('QUAD_VENV') or os.environ['VIRTUAL_ENV']
-    env['PYTHONPATH'] = os.pathsep.join(str(copy / p) for p in PACKAGES)
-    env['NUMBA_CACHE_DIR'] = str(tmp / 'numba_cache')
-    env['QUAD_CACHE_DIR'] = str(tmp / 'design_cache')
-    env.pop('ROS_LOG_DIR', None)
-    return env
 
 
 def _check_flight(run_dir: Path, out: str) -> dict:
@@ -61,24 +33,18 @@ def _check_flight(run_dir: Path, out: str) -> dict:
     return m
 
 
-def test_first_run_on_a_fresh_copy_with_cold_caches(tmp_path, ros_env):
-    copy = _fresh_copy(tmp_path / 'repo')
-    env = _env_for_copy(copy, ros_env, tmp_path)
-    scenario = short_mission_scenario(tmp_path)
-    run_dir = tmp_path / 'run'
-    res = subprocess.run(['bash', str(copy / 'ros2_ws' / 'scripts' / 'fly.sh'), '--scenario',
-                          str(scenario), '--run-dir', str(run_dir),
-                          '--set', 'plant_sim.real_time_factor=3.0'],
-                         capture_output=True, text=True, env=env, timeout=900, cwd=copy)
-    out = res.stdout + res.stderr
-    assert res.returncode == 0, out[-5000:]
+def test_first_run_on_a_fresh_copy_with_cold_caches(first_run_flight):
+    """The session's first-run flight (tests/system/conftest.py): a fresh copy, empty caches."""
+    fl = first_run_flight
+    out, run_dir = fl.out, fl.run_dir
+    assert fl.returncode == 0, out[-5000:]
     # the caches really were cold: the kernel was compiled and the design derived, here
-    assert any((tmp_path / 'numba_cache').rglob('*.nbi')), 'numba wrote no cache'
-    assert list((tmp_path / 'design_cache').glob('design_*.pkl')), 'no design was cached'
+    assert any((fl.tmp / 'numba_cache').rglob('*.nbi')), 'numba wrote no cache'
+    assert list((fl.tmp / 'design_cache').glob('design_*.pkl')), 'no design was cached'
     # every managed node of the graph file (the flight nodes and the standby angle layer)
     from quad_msgs_tools.graph import is_managed, load_graph
     n_managed = sum(is_managed(n['module'])
-                    for n in load_graph(copy / 'ros2_ws' / 'config' / 'graph.yaml')['nodes'])
+                    for n in load_graph(fl.copy / 'ros2_ws' / 'config' / 'graph.yaml')['nodes'])
     assert n_managed >= 8, n_managed
     assert f'configuring {n_managed} managed nodes' in out
     assert 'designing the controllers' in (run_dir / 'angle_controller.log').read_text() + \
