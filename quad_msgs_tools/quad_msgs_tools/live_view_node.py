@@ -412,14 +412,14 @@ class LiveViewNode(Node):
 
     def _send_scene(self, now_ns: int, with_static: bool) -> None:
         want_scene = self.scene_channel.has_sinks()
-        if with_static:
-            self._resend_static = False
         if self._pose is not None and self.tf_channel.has_sinks():
             t_ns, pos, q, _v = self._pose
             self.tf_channel.log(F.frame_transforms([S.frame_transform(
                 t_ns, T.WORLD_FRAME, T.BODY_FRAME, pos, q)]), log_time=t_ns or now_ns)
         if not want_scene:
-            return
+            return      # the static entities stay due until a scene viewer gets them
+        if with_static:
+            self._resend_static = False
         world = T.WORLD_FRAME
         stamp = self._pose[0] if self._pose is not None else now_ns
         ents = []

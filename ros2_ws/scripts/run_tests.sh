@@ -5,10 +5,11 @@
 # The whole suite runs in two lanes at once, each its own pytest session (its own ROS domain):
 #   graph lane  tests/node tests/system tests/fault  in the foreground, at normal priority: real
 #               processes on sim time, bounded by the graph's speed, not by the CPU alone;
-#   core lane   everything else (tests/unit, tests/mutation, tests/test_*.py: no DDS), at
-#               nice 19 in the background: it takes the CPU the graph leaves idle and yields it
-#               at once when a node wakes up (the graph tests are built to pass on a machine
-#               kept busy by two CPU burners, tests/conftest.py cpu_burners).
+#   core lane   everything else (tests/unit, tests/mutation, tests/test_*.py: no DDS) in the
+#               background under the SCHED_IDLE policy (chrt --idle; nice 19 where chrt is
+#               missing): it takes only the CPU the graph leaves idle and yields it at once
+#               when a node wakes up (the graph tests are built to pass on a machine kept busy
+#               by two CPU burners, tests/conftest.py cpu_burners).
 # The core lane's report is printed after the graph lane's; the exit code is non-zero if
 # either lane failed. Naming tests (a path under tests/, a node id, -k, -m, --lf) runs one plain
 # pytest session on what is named, as `python -m pytest tests ARGS` did. QUAD_TEST_LANES=0 runs
@@ -43,8 +44,10 @@ done
 mapfile -t core_paths < <(cd "$QUAD_REPO" && ls -d tests/unit tests/mutation tests/test_*.py \
                             2>/dev/null)
 core_log="$(mktemp -t quad-core-lane.XXXXXX.log)"
-echo "[tests] core lane (${core_paths[*]}) at nice 19 in the background: $core_log"
-nice -n 19 python -m pytest "${core_paths[@]}" "${core_args[@]}" > "$core_log" 2>&1 &
+idle=(nice -n 19)
+if command -v chrt > /dev/null && chrt --idle 0 true 2> /dev/null; then idle=(chrt --idle 0); fi
+echo "[tests] core lane (${core_paths[*]}) in the background (${idle[*]}): $core_log"
+"${idle[@]}" python -m pytest "${core_paths[@]}" "${core_args[@]}" > "$core_log" 2>&1 &
 core_pid=$!
 # the core lane is ours: stopped with this script (Ctrl-C, a CI time-out), by its PID
 trap 'kill -INT "$core_pid" 2>/dev/null || true; wait "$core_pid" 2>/dev/null || true' \

@@ -236,7 +236,9 @@ def test_replay_into_the_view(procs, node_logs, ros_env, tmp_path):
         client.connect(timeout_s=20.0)
         rep = _start('replayer', 'quad_msgs_tools.bag.replayer_node', node_logs, ros_env,
                      use_sim_time=False, bag=str(tmp_path / 'bag'), rate=4.0,
-                     wait_for_subscribers_s=30.0, wait_topics=['odom', '/clock'])
+                     wait_for_subscribers_s=30.0,
+                     # every topic the view must show: it subscribes to each as it appears
+                     wait_topics=['odom', '/clock', 'waypoints', 'mode'])
         procs.append(rep)
         assert wait_until(lambda: not rep.alive(), 60.0), rep.output()
         assert wait_until(lambda: client.count('/quad/odom') >= n, 10.0), (

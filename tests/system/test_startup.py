@@ -96,12 +96,12 @@ def test_a_node_hanging_in_configure_is_named_and_everything_stops(tmp_path, ros
     env['PYTHONPATH'] = os.pathsep.join(filter(None, [str(helpers),
                                                       env.get('PYTHONPATH', '')]))
     res = subprocess.run(['bash', str(RUN_GRAPH), '--graph', str(gfile), '--run-dir',
-                          str(tmp_path / 'run'), '--startup-timeout', '20'],
+                          str(tmp_path / 'run'), '--startup-timeout', '12'],
                          capture_output=True, text=True, env=env, timeout=300)
     out = res.stdout + res.stderr
     assert res.returncode == 1, out
     last = [ln for ln in out.splitlines() if 'ERROR' in ln][-1]
-    assert 'hang_configure' in last and 'did not finish configuring within 20 s' in last, last
+    assert 'hang_configure' in last and 'did not finish configuring within 12 s' in last, last
     assert 'pretending to design something slow' in last, last
     assert 'died' not in out, out
     pids = pids_started(out)
