@@ -91,22 +91,26 @@ def case_position(g, out):
 
 
 def case_height(g, out):
+    z_kill = g.z
     t_sim, t_wall = g.kill('height_controller')
     lat = _loss(g, 'height', t_sim, t_wall)
-    _wait_mode(g, 'LANDED', t_wall)
+    landed = _wait_mode(g, 'LANDED', t_wall) and g.z < 0.3    # before the restart
     rows = g.window(t_sim)
     touch = min((r[4] for r in rows if r[3] < 0.05), default=math.nan)
     t0 = time.monotonic()
     g.restart('height_controller')
     g.spin_until(lambda: g.find_diag(lambda d: d.values.get('node') == 'height' and
                                      'is back' in d.message, t0), 60.0)
-    ok, _ = g.call(topics.SRV_TAKEOFF)
+    ok, why = g.call(topics.SRV_TAKEOFF)
     if ok:
         _wait_mode(g, 'POSITION:HOLD', time.monotonic())
         _back_to_hover(g)
+    else:
+        print(f'  take-off after the height layer came back refused: {why}', flush=True)
     out.setdefault('height', []).append({
         'detect_sim_s': lat[0], 'detect_wall_s': lat[1], 'touchdown_vz_m_s': touch,
-        'landed': g.window(t_sim)[-1][3] < 0.3 if g.window(t_sim) else None})
+        'landed': bool(landed),
+        'airborne_at_kill': z_kill > 1.0, 'takeoff_after': 'ok' if ok else str(why)})
 
 
 def case_angle(g, out):
@@ -160,9 +164,17 @@ def main() -> int:
             g.close()
     summary = {'wall_s': time.monotonic() - t0, 'load_1min': os.getloadavg()[0]}
     for name, rows in out.items():
+        # a kill on the ground (the take-off after the previous one was refused) is not a
+        # flight case: left out of the figures, and counted
+        flying = [r for r in rows if r.get('airborne_at_kill', True)]
+        if len(flying) < len(rows):
+            print(f'{name}: {len(rows) - len(flying)} of {len(rows)} kills on the ground, '
+                  f'left out of the summary', flush=True)
+        rows = flying or rows
         keys = rows[0].keys()
         summary[name] = {k: _summary([r[k] for r in rows]) for k in keys
-                         if all(isinstance(r[k], (int, float, type(None))) for r in rows)}
+                         if all(isinstance(r[k], (int, float, type(None))) and
+                                not isinstance(r[k], bool) for r in rows)}
     print(json.dumps(summary, indent=2))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
