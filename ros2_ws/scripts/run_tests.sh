@@ -9,7 +9,9 @@
 #               background under the SCHED_IDLE policy (chrt --idle; nice 19 where chrt is
 #               missing): it takes only the CPU the graph leaves idle and yields it at once
 #               when a node wakes up (the graph tests are built to pass on a machine kept busy
-#               by two CPU burners, tests/conftest.py cpu_burners).
+#               by two CPU burners, tests/conftest.py cpu_burners). When the graph lane ends,
+#               the core lane is put back to the normal policy (a machine that stays busy
+#               would otherwise starve it).
 # The core lane's report is printed after the graph lane's; the exit code is non-zero if
 # either lane failed. Naming tests (a path under tests/, a node id, -k, -m, --lf) runs one plain
 # pytest session on what is named, as `python -m pytest tests ARGS` did. QUAD_TEST_LANES=0 runs
@@ -49,12 +51,19 @@ if command -v chrt > /dev/null && chrt --idle 0 true 2> /dev/null; then idle=(ch
 echo "[tests] core lane (${core_paths[*]}) in the background (${idle[*]}): $core_log"
 "${idle[@]}" python -m pytest "${core_paths[@]}" "${core_args[@]}" > "$core_log" 2>&1 &
 core_pid=$!
-# the core lane is ours: stopped with this script (Ctrl-C, a CI time-out), by its PID
-trap 'kill -INT "$core_pid" 2>/dev/null || true; wait "$core_pid" 2>/dev/null || true' \
+# the core lane is ours: stopped with this script (Ctrl-C, a CI time-out), by its PID (SIGTERM:
+# a background job of a script ignores SIGINT)
+trap 'kill -TERM "$core_pid" 2>/dev/null || true; wait "$core_pid" 2>/dev/null || true' \
   INT TERM
 graph_rc=0
 echo "[tests] graph lane: tests/node tests/system tests/fault"
 python -m pytest tests/node tests/system tests/fault "${graph_args[@]}" || graph_rc=$?
+# the graph lane is done: the core lane gets a normal share of the CPU again (on a machine that
+# stays busy it would otherwise wait for idle CPU that never comes); its later children inherit
+if kill -0 "$core_pid" 2> /dev/null; then
+  chrt --all-tasks --other -p 0 "$core_pid" > /dev/null 2>&1 || true
+  renice -n 0 -p "$core_pid" > /dev/null 2>&1 || true
+fi
 core_rc=0
 wait "$core_pid" || core_rc=$?
 trap - INT TERM
