@@ -68,6 +68,7 @@ class LayerNode(ManagedNode):
     configure: vehicle, design (cache), the ``<layer>/enable`` subscription, then the
     subclass's ``configure_layer()``; the layer computes only while active *and* enabled.
     """
+    INPUT_WATCHDOG_S = 2.0    # fed by odom or imu (node_utils.spin_until_stopped)
 
     LAYER = ''
     EXTRA_PARAMS: list[Param] = []

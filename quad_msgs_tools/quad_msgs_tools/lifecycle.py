@@ -84,12 +84,17 @@ class ManagedNode(LifecycleNode):
 
     NODE_NAME = ''
     PARAMS: Sequence[Param] = ()
+    #: a node fed by a continuous stream (odom, imu): if its process's EventsExecutor delivers
+    #: no subscription message for this long (wall) while the node is active, the process
+    #: switches to the SingleThreadedExecutor (node_utils.spin_until_stopped); None: no watch
+    INPUT_WATCHDOG_S: float | None = None
 
     def __init__(self, name: str | None = None, **node_kwargs: Any) -> None:
         super().__init__(name or self.NODE_NAME, **node_kwargs)
         self.diag = DiagnosticsReporter(self)
         self.active = False
         self.finalized = False
+        self.last_input_wall = time.monotonic()   # the last subscription message (watchdog)
         self.configure_error = ''
         self.configure_s = 0.0
         self._entities: list[tuple[str, Any]] = []
@@ -157,6 +162,7 @@ class ManagedNode(LifecycleNode):
         latched = getattr(qos_profile, 'durability', None) == DurabilityPolicy.TRANSIENT_LOCAL
 
         def cb(msg, _cb=callback):
+            self.last_input_wall = time.monotonic()
             if self.active or latched:
                 _cb(msg)
         s = self.create_subscription(msg_type, topic, cb, qos_profile, **kwargs)
@@ -296,6 +302,7 @@ class ManagedNode(LifecycleNode):
         if ret != SUCCESS:
             return ret
         self.active = True
+        self.last_input_wall = time.monotonic()
         try:
             self.activate()
         except Exception as exc:  # noqa: BLE001

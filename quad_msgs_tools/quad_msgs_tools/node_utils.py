@@ -136,10 +136,46 @@ def stop_requested() -> bool:
 
 
 def spin_until_stopped(executor, slice_sec: float = 0.1,
-                       until: Callable[[], bool] | None = None) -> None:
-    """Spin ``executor`` in short slices until SIGINT/SIGTERM (or ``until()`` is true)."""
+                       until: Callable[[], bool] | None = None, node: Any = None) -> None:
+    """Spin ``executor`` in short slices until SIGINT/SIGTERM (or ``until()`` is true).
+
+    With ``node`` (a managed node with ``INPUT_WATCHDOG_S``) on rclpy's EventsExecutor: if the
+    node is active and no subscription message has arrived for that long of wall time, the
+    process moves the node to the SingleThreadedExecutor and says so. Seen on rclpy 7.1.6 (a
+    restarted or stalled node on a loaded 2-core machine): the EventsExecutor stopped
+    delivering every subscription and service event for good while the process stayed alive;
+    the wait-set executor takes the queued messages again (slower per message, never stuck).
+    """
+    from rclpy.executors import SingleThreadedExecutor
+    watch = getattr(node, 'INPUT_WATCHDOG_S', None) if node is not None else None
+    if isinstance(executor, SingleThreadedExecutor):
+        watch = None                     # the wait-set executor is what a stuck one becomes
     while not STOP.is_set() and not (until is not None and until()):
         executor.spin_once(timeout_sec=slice_sec)
+        if watch and node.active and time.monotonic() - node.last_input_wall > watch:
+            executor = _fall_back_to_wait_set(executor, node, watch)
+            watch = None
+
+
+def _fall_back_to_wait_set(executor, node, silent_s: float):
+    from rclpy.executors import SingleThreadedExecutor
+    from quad_msgs_tools.diagnostics import WARN
+    why = (f'no input for {silent_s:g} s on the EventsExecutor: this process continues on the '
+           f'SingleThreadedExecutor')
+    node.get_logger().warning(why)
+    try:
+        node.diag.report(WARN, why, name='executor')
+    except Exception:  # noqa: BLE001 - the report must not stop the switch
+        pass
+    try:
+        executor.remove_node(node)
+        executor.shutdown(timeout_sec=0.5)
+    except Exception:  # noqa: BLE001 - a stuck executor is what is being left
+        pass
+    single = SingleThreadedExecutor()
+    single.add_node(node)
+    node.last_input_wall = time.monotonic()
+    return single
 
 
 def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
@@ -168,7 +204,7 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
         executor = make_executor(executor_kind)
         executor.add_node(node)
         if spin is None:
-            spin_until_stopped(executor, until=lambda: all_finalized([node]))
+            spin_until_stopped(executor, until=lambda: all_finalized([node]), node=node)
         else:
             spin(node, executor)
     except ConfigError as exc:

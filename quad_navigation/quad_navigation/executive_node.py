@@ -177,6 +177,7 @@ ENABLE_REASSERT_S = 0.2
 
 class ExecutiveNode(ManagedNode):
     """Thin wrapper: messages -> ExecutiveController calls; its effects -> messages."""
+    INPUT_WATCHDOG_S = 2.0    # fed by odom or imu (node_utils.spin_until_stopped)
 
     NODE_NAME = 'executive'
     PARAMS = _PARAMS

@@ -99,6 +99,7 @@ _PARAMS = [
 
 class NavigationNode(ManagedNode):
     """Thin wrapper: messages -> NavigationController calls; its effects -> messages."""
+    INPUT_WATCHDOG_S = 2.0    # fed by odom or imu (node_utils.spin_until_stopped)
 
     NODE_NAME = 'navigation'
     PARAMS = _PARAMS
