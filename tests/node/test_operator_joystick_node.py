@@ -65,6 +65,10 @@ def test_profile_plays_on_sim_time_and_ends_neutral(tmp_path, node_logs, ros_env
     finally:
         proc.stop()
 
+    # in the order the node stamped them (sim time): the schedule is judged on the stamps, and
+    # delivery order over DDS is not the publishing order once a reliable sample is resent
+    # (seen once in a clean-clone run: a neutral sample stamped 54.48 s taken before 51.6 s)
+    joys = sorted(joys, key=lambda m: (m.header.stamp.sec, m.header.stamp.nanosec))
     t = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in joys]
     axes = [tuple(round(a, 6) for a in m.axes) for m in joys]
     buttons = [tuple(m.buttons) for m in joys]
