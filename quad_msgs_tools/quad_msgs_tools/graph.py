@@ -479,8 +479,10 @@ class GraphRun:
                 return why
             if time.monotonic() > deadline:
                 late = [n for n, r in mgr.ready.items() if not r]
+                tails = '; '.join(f'{n}: {_log_tail(self.by_node[n][1])}' for n in late
+                                  if n in self.by_node)
                 return (f'{", ".join(late)} did not report ready within '
-                        f'{self.startup_timeout_s:g} s')
+                        f'{self.startup_timeout_s:g} s ({tails})')
             self.progress.line(f'[graph] waiting for {", ".join(n for n, r in mgr.ready.items() if not r)} '
                                'to be ready')
         sc = mgr.ready_values.get(self.spec['driver'], {})

@@ -251,7 +251,9 @@ def test_composed_graph_flies_the_short_scenario(tmp_path, short_scenario, ros_e
          '--run-dir', str(run_dir), '--composed'],
         capture_output=True, text=True, env=ros_env, timeout=600)
     out = res.stdout + res.stderr
-    assert res.returncode == 0, out[-3000:] + (run_dir / 'composed.log').read_text()[-3000:]
+    assert res.returncode == 0, out[-3000:] + ''.join(
+        f'\n--- {f.name}:\n' + f.read_text()[-2000:]
+        for f in (run_dir / 'composed.log', run_dir / 'recorder.log') if f.exists())
     pids = _pids(out)
     assert set(pids) == {'recorder', 'composed', 'scenario'}, pids
     assert not [n for n, p in pids.items() if _alive(p)], out

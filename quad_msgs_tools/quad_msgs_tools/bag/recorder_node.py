@@ -43,6 +43,7 @@ A SIGKILL leaves a bag that ``quad-bag recover <bag>`` turns into a valid bag.
 from __future__ import annotations
 
 import datetime
+import time
 from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
@@ -148,6 +149,7 @@ class RecorderNode(Node):
         self._ready_topics = sorted({self.resolve_topic_name(t) for t in p['ready_topics']
                                      if t} & set(self._wanted))
         self.ready = False
+        self._next_not_ready_say = time.monotonic() + 5.0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag = DiagnosticsReporter(self)
         self.create_timer(float(p['flush_period_s']), self._flush, clock=steady)
@@ -197,11 +199,22 @@ class RecorderNode(Node):
         if self.ready:
             return
         subs = [self._subs.get(t) for t in self._ready_topics]
-        if all(s is not None and s.get_publisher_count() > 0 for s in subs):
-            self.ready = True
-            self._diag.report(OK, 'ready', name='ready', bag=str(self.bag_path),
-                              topics=len(self._subs))
-            self.get_logger().info(f'ready: recording {", ".join(self._ready_topics)}')
+        if not all(s is not None and s.get_publisher_count() > 0 for s in subs):
+            now = time.monotonic()
+            if now >= self._next_not_ready_say:
+                # a start-up that waits on the recorder must be able to tell what it waits for
+                self._next_not_ready_say = now + 5.0
+                missing = [t for t, s in zip(self._ready_topics, subs)
+                           if s is None or s.get_publisher_count() == 0]
+                self.get_logger().info(
+                    'not ready yet: no matched publisher of ' + ', '.join(
+                        f'{t} ({"not discovered" if self._subs.get(t) is None else "subscribed"})'
+                        for t in missing))
+            return
+        self.ready = True
+        self._diag.report(OK, 'ready', name='ready', bag=str(self.bag_path),
+                          topics=len(self._subs))
+        self.get_logger().info(f'ready: recording {", ".join(self._ready_topics)}')
 
     # -- recording ----------------------------------------------------------------------
 

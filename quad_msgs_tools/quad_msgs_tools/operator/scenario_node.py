@@ -33,8 +33,9 @@ Parameters:
     scenario_file (string): the timetable (``--file`` wins); a relative name that does not exist
         from the working directory is looked up under ros2_ws/scenarios/.
     service_timeout_s (10.0), response_timeout_s (10.0), topic_timeout_s (10.0: wait for a
-        goal_pose/waypoints subscriber), plan_timeout_s (5.0), clock_timeout_s (30.0: no /clock
-        for this long -> exit 1): wall-clock seconds.
+        goal_pose/waypoints subscriber), plan_timeout_s (5.0), clock_timeout_s (30.0: sim time
+        that stops moving for this long -> exit 1; before it first moves, graph_timeout_s
+        applies): wall-clock seconds.
     tick_hz (double, 50.0): how often the timetable is checked (node clock), joy_rate_hz (50.0).
     wait_for_nodes (string[], none): managed nodes that must all be ``active`` (lifecycle
         ``get_state``) before the timetable starts; the player says so while it waits, then
@@ -177,8 +178,14 @@ class ScenarioNode(Node):
                                    f'(ends at t={self.scenario.end_s:g} s)')
         t = self._now_s()
         stalled = time.monotonic() - self._last_clock_wall
-        if stalled > self._p['clock_timeout_s']:
-            self._finish(EXIT_INPUT, f'no /clock progress for {stalled:.1f} s: scenario aborted')
+        # Before sim time first moves, the graph is still starting (its runner starts sim time
+        # only when every ready-waited node, this one and the recorder, has said ready): the
+        # start-up limit applies, not the stall limit of a running clock.
+        limit = self._p['clock_timeout_s'] if t is not None else max(
+            self._p['clock_timeout_s'], self._p['graph_timeout_s'])
+        if stalled > limit:
+            what = 'progress' if t is not None else 'start'
+            self._finish(EXIT_INPUT, f'no /clock {what} for {stalled:.1f} s: scenario aborted')
             return
         if t is None:
             return
