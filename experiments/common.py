@@ -24,10 +24,11 @@ import numpy as np
 os.environ.setdefault('NUMBA_CACHE_DIR', str(Path(__file__).resolve().parents[1] / '.venv'
                                              / 'numba_cache'))
 
+from quad_msgs_tools.core.limits import TILT_LIMIT_DEG  # noqa: E402 (after the cache dir)
+
 OUT_DIR = Path(__file__).resolve().parent / 'out'
 DOCS_PATH = Path(__file__).resolve().parents[1] / 'docs' / 'experiments.md'
 DEG = math.pi / 180.0
-TILT_LIMIT_DEG = 8.0
 SQUARE = np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 5.0], [0.0, 5.0]])
 
 

@@ -24,7 +24,7 @@ from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose
 from quad_msgs_tools.integrity import PublisherGuard
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
-from quad_msgs_tools.node_utils import check_envelope, Param
+from quad_msgs_tools.node_utils import ENVELOPE_PARAMS, envelope_from_params, Param
 
 COMMON_PARAMS = [
     VEHICLE_FILE,
@@ -34,11 +34,7 @@ COMMON_PARAMS = [
           max=10.0),
     Param('reference_timeout_s', 1.0, 'Reference older than this (sim) is reported stale [s]',
           min=0.01, max=1e6),
-    Param('envelope.xy_max_m', 10.0, 'Largest |x|, |y| of a position reference [m]', min=0.1,
-          max=1e4),
-    Param('envelope.z_min_m', 0.0, 'Lowest z of a position reference [m]', min=-1.0, max=100.0),
-    Param('envelope.z_max_m', 10.0, 'Highest z of a position reference [m]', min=0.1,
-          max=1e4),
+    *ENVELOPE_PARAMS,    # references may also go down to the ground (landing)
     Param('integrity.enable', [''], 'Nodes allowed to publish <layer>/enable ([""]: not '
           'checked; the graph sets [executive])', read_only=True),
     Param('integrity.position_ref', [''], 'Nodes allowed to publish position_ref',
@@ -80,6 +76,7 @@ class LayerNode(ManagedNode):
     def configure(self) -> None:
         self.vehicle = self.load_vehicle()
         self.design = load_design(self.vehicle, self.progress)
+        self.envelope = envelope_from_params(self.cfg)
         self.enabled = bool(self.cfg['enabled_at_start'])
         c = self.cfg
         self.guard = PublisherGuard(self, {
@@ -151,9 +148,7 @@ class LayerNode(ManagedNode):
             ValueError: NaN/Inf, a bad quaternion or a point outside the envelope.
         """
         x, y, z, yaw = parse_pose(msg)
-        c = self.cfg
-        check_envelope(x, y, z, c['envelope.xy_max_m'], c['envelope.z_min_m'],
-                       c['envelope.z_max_m'])
+        self.envelope.check(x, y, z, to_ground=True)
         if not math.isfinite(yaw):
             raise ValueError('yaw is not finite')
         return x, y, z, yaw

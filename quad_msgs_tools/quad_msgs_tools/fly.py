@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
         spec = graph.load_graph(Path(args.graph))
         name = spec.get('name', Path(args.graph).stem)
         if args.scenario:
-            name = graph.resolve_scenario(args.scenario).stem
+            name = graph.resolve_scenario(args.scenario, spec['_envelope']).stem
     except graph.GraphError as exc:
         print(f'ERROR: {exc}', file=sys.stderr)
         return 2

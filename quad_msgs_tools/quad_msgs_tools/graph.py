@@ -48,6 +48,7 @@ import time
 import yaml
 
 from quad_msgs_tools import paths
+from quad_msgs_tools.core.flight_envelope import Envelope, PARAM_PREFIX as ENVELOPE_PREFIX
 from quad_msgs_tools.testing import NodeProcess, node_argv
 
 WS = paths.workspace_dir()    # config/ and scenarios/: the source tree's ros2_ws or share/
@@ -87,7 +88,28 @@ def load_graph(path: Path) -> dict:
         names.add(n['name'])
     if spec.get('driver') not in names:
         raise GraphError(f'{path}: "driver" must name one of the nodes {sorted(names)}')
+    spec['_envelope'] = resolve_envelope(spec, path)
     return spec
+
+
+def resolve_envelope(spec: dict, path: Path | str = 'graph file') -> Envelope:
+    """The run's one flight envelope: the graph file's ``envelope:`` block (fields of
+    quad_msgs_tools.core.flight_envelope.Envelope, e.g. ``{x_max_m: 5.25}``) over its defaults.
+
+    Raises:
+        GraphError: an unknown field or bounds that do not make a box (named).
+    """
+    block = spec.get('envelope') or {}
+    if not isinstance(block, dict):
+        raise GraphError(f'{path}: "envelope" must be a mapping of {", ".join(Envelope.names())}')
+    unknown = sorted(set(block) - set(Envelope.names()))
+    if unknown:
+        raise GraphError(f'{path}: envelope: unknown field(s) {", ".join(unknown)} (fields: '
+                         f'{", ".join(Envelope.names())})')
+    try:
+        return Envelope.from_values(block, prefix='')
+    except ValueError as exc:
+        raise GraphError(f'{path}: envelope: {exc}') from None
 
 
 def node_class(module: str):
@@ -187,21 +209,21 @@ def check_overrides(spec: dict, overrides: dict[str, dict]) -> None:
                 raise GraphError(f'--set {node}.{param}: {node} has no parameter {param!r}')
 
 
-def resolve_scenario(path_str: str) -> Path:
+def resolve_scenario(path_str: str, envelope: Envelope | None = None) -> Path:
     """The scenario file of ``--scenario`` (as given, else under ros2_ws/scenarios/), validated.
 
     Raises:
         GraphError: it does not exist or does not validate (the message names the entry).
     """
     from quad_msgs_tools.operator._common import resolve_operator_file
-    from quad_msgs_tools.operator.mission_io import Envelope, InputError, Limits
+    from quad_msgs_tools.operator.mission_io import InputError, Limits
     from quad_msgs_tools.operator.scenario import load_scenario
     p = Path(resolve_operator_file(path_str))
     if not p.is_file():
         raise GraphError(f'--scenario {path_str}: no such file (looked in the working '
                          f'directory and {WS / "scenarios"})')
     try:
-        load_scenario(str(p), Envelope(-10.0, 10.0, -10.0, 10.0, 0.3, 10.0), Limits(100, 0.01))
+        load_scenario(str(p), envelope or Envelope(), Limits(100, 0.01))
     except InputError as exc:
         raise GraphError(f'--scenario {path_str}: {exc}') from None
     return p.resolve()
@@ -252,6 +274,11 @@ def prepare(spec: dict, overrides: dict[str, dict]) -> tuple[list[str], list[str
             extra['wait_for_nodes'] = list(managed)
         if 'vehicle_file' in names and spec.get('_vehicle_file'):
             extra['vehicle_file'] = spec['_vehicle_file']
+        if spec.get('envelope'):          # the graph's one envelope, to every node that has it
+            env = spec.get('_envelope') or resolve_envelope(spec)
+            for field_name in Envelope.names():
+                if ENVELOPE_PREFIX + field_name in names:
+                    extra[ENVELOPE_PREFIX + field_name] = float(getattr(env, field_name))
         n['_managed_set'] = extra
     return managed, waits
 
@@ -605,7 +632,7 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
         add_live_view(spec)
         overrides = _parse_overrides(args.set)
         if args.scenario:
-            path = resolve_scenario(args.scenario)
+            path = resolve_scenario(args.scenario, spec['_envelope'])
             overrides.setdefault(spec['driver'], {})['scenario_file'] = str(path)
             spec['name'] = path.stem
         check_overrides(spec, overrides)

@@ -19,6 +19,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from quad_msgs_tools.core.flight_envelope import Envelope, PARAM_PREFIX as ENVELOPE_PREFIX
+
 
 class ConfigError(ValueError):
     """A parameter value was refused at start; the message names the parameter."""
@@ -267,15 +269,25 @@ class Freshness:
         return False
 
 
-def check_envelope(x: float, y: float, z: float, xy_max_m: float, z_min_m: float,
-                   z_max_m: float) -> None:
-    """Refuse a position outside the flight envelope.
+_ENVELOPE_TEXT = {'x_min_m': 'lowest x', 'x_max_m': 'highest x', 'y_min_m': 'lowest y',
+                  'y_max_m': 'highest y', 'z_min_m': 'lowest z (above ground)',
+                  'z_max_m': 'highest z'}
+
+#: the flight envelope as node parameters (quad_msgs_tools.core.flight_envelope: the definition)
+ENVELOPE_PARAMS = tuple(
+    Param(ENVELOPE_PREFIX + name, float(getattr(Envelope(), name)),
+          f'flight envelope: {_ENVELOPE_TEXT[name]} of a position request [m] (world)',
+          min=0.0 if name.startswith('z') else -1e4, max=1e4, read_only=True)
+    for name in Envelope.names())
+
+
+def envelope_from_params(values: dict[str, Any]) -> Envelope:
+    """The envelope of declared ``envelope.*`` parameter values.
 
     Raises:
-        ValueError: |x| or |y| above ``xy_max_m``, or z outside [z_min_m, z_max_m]; the message
-            says which.
+        ConfigError: bounds that do not make a box (the message names the parameters).
     """
-    if abs(x) > xy_max_m or abs(y) > xy_max_m:
-        raise ValueError(f'x={x:g}, y={y:g} outside the envelope |x|,|y| <= {xy_max_m:g} m')
-    if not z_min_m <= z <= z_max_m:
-        raise ValueError(f'z={z:g} outside the envelope [{z_min_m:g}, {z_max_m:g}] m')
+    try:
+        return Envelope.from_values(values)
+    except ValueError as exc:
+        raise ConfigError(f"parameters 'envelope.*': {exc}") from None

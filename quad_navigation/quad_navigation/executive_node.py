@@ -63,7 +63,7 @@ Services (std_srvs/Trigger; success=false + the reason when refused, mode unchan
 Parameters (ros2_ws/config/navigation.yaml)
     vehicle_file, takeoff_nodes, rate_hz, odom_timeout_s, takeoff_height_m, takeoff_tolerance_m,
     safe_altitude_m, land_rate_m_s, landed_height_m, landed_speed_m_s, landed_hold_s,
-    envelope.xy_max_m, envelope.z_min_m, envelope.z_max_m, ref_republish_period_s,
+    envelope.{x,y,z}_{min,max}_m (the graph's one envelope), ref_republish_period_s,
     mission_start_tolerance_m, loop_arm_timeout_s, loop_timeout_s, failsafe_thrust_fraction,
     joy.enabled, joy.timeout_s, joy.axis_roll|pitch|yaw|throttle,
     joy.scale_roll|pitch|yaw|throttle, joy.deadband, joy.button_takeoff|land|flip|mode,
@@ -83,7 +83,8 @@ from std_srvs.srv import Trigger
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose, pose_msg
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
-from quad_msgs_tools.node_utils import check_envelope, Param, run_node
+from quad_msgs_tools.node_utils import (ENVELOPE_PARAMS, envelope_from_params, Param,
+                                       run_node)
 from quad_navigation.core.executive import Event, LAYERS, PositionRequest
 from quad_navigation.core.executive_controller import (ExecutiveConfig, ExecutiveController,
                                                        VehicleSample)
@@ -113,9 +114,7 @@ _PARAMS = [
     Param('landed_height_m', 0.05, 'On the ground: z below this ... [m]', min=0.0, max=1.0),
     Param('landed_speed_m_s', 0.15, '... and |v| below this ... [m/s]', min=0.01, max=2.0),
     Param('landed_hold_s', 0.5, '... for this long [s]', min=0.0, max=10.0),
-    Param('envelope.xy_max_m', 10.0, 'Goal envelope: largest |x|, |y| [m]', min=0.1, max=1e4),
-    Param('envelope.z_min_m', 0.3, 'Goal envelope: lowest z [m]', min=0.0, max=100.0),
-    Param('envelope.z_max_m', 10.0, 'Goal envelope: highest z [m]', min=0.1, max=1e4),
+    *ENVELOPE_PARAMS,                   # goals (quad_msgs_tools.core.flight_envelope)
     Param('ref_republish_period_s', 1.0, 'position_ref re-published this often (late '
           'joiners) [s]', min=0.05, max=60.0),
     Param('mission_start_tolerance_m', 0.5, 'execute_mission refused when the vehicle is '
@@ -185,6 +184,7 @@ class ExecutiveNode(ManagedNode):
     def configure(self) -> None:
         c = self.cfg
         vehicle = self.load_vehicle()
+        self.envelope = envelope_from_params(c)
         fbw_cfg = FlyByWireConfig(
             k_v_rad_per_m_s=c['fbw.k_v_rad_per_m_s'], v_max_m_s=c['fbw.v_max_m_s'],
             deadband=c['joy.deadband'], scale_x=c['joy.scale_pitch'],
@@ -419,9 +419,7 @@ class ExecutiveNode(ManagedNode):
                 raise ValueError(f"frame_id '{msg.header.frame_id}' is not "
                                  f"'{topics.WORLD_FRAME}'")
             x, y, z, yaw = parse_pose(msg)
-            c = self.cfg
-            check_envelope(x, y, z, c['envelope.xy_max_m'], c['envelope.z_min_m'],
-                           c['envelope.z_max_m'])
+            self.envelope.check(x, y, z)
         except ValueError as exc:
             self.ctl.refuse('goal_pose', str(exc))
             self._apply_outputs()

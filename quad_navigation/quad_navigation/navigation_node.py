@@ -34,7 +34,7 @@ Publishes
     /diagnostics       refused missions (reason), plan summary, stale velocity_ref, saturation
 Parameters (ros2_ws/config/navigation.yaml)
     variant (lqt | lqt_star), v_nom_m_s, v_max_m_s, a_max_m_s2, refine_eps_m (0 = off),
-    line_speed_m_s, max_points, envelope.xy_max_m, envelope.z_min_m, envelope.z_max_m,
+    line_speed_m_s, max_points, envelope.{x,y,z}_{min,max}_m (the graph's one envelope),
     prepend_tolerance_m, k_v_rad_per_m_s, tilt_limit_deg, velocity_ref_timeout_s,
     state_timeout_s, mission_z (plan | hold)
 
@@ -57,7 +57,8 @@ from std_msgs.msg import Bool, String
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose, pose_msg, quat_from_euler, quat_to_msg
 from quad_msgs_tools.lifecycle import ManagedNode
-from quad_msgs_tools.node_utils import Param, run_node
+from quad_msgs_tools.core.limits import TILT_LIMIT_DEG
+from quad_msgs_tools.node_utils import ENVELOPE_PARAMS, envelope_from_params, Param, run_node
 from quad_navigation.core.executive_controller import VehicleSample
 from quad_navigation.core.fly_by_wire import FlyByWireConfig
 from quad_navigation.core.mission import MissionVariant, prepare_mission
@@ -79,14 +80,12 @@ _PARAMS = [
           max=10.0),
     Param('line_speed_m_s', 2.0, 'LQT* speed along the legs [m/s]', min=0.1, max=5.0),
     Param('max_points', 50, 'Most waypoints accepted in one mission', min=1, max=1000),
-    Param('envelope.xy_max_m', 10.0, 'Largest |x|, |y| of a waypoint [m]', min=0.1, max=1e4),
-    Param('envelope.z_min_m', 0.3, 'Lowest z of a waypoint [m]', min=0.0, max=100.0),
-    Param('envelope.z_max_m', 10.0, 'Highest z of a waypoint [m]', min=0.1, max=1e4),
+    *ENVELOPE_PARAMS,                   # waypoints (quad_msgs_tools.core.flight_envelope)
     Param('prepend_tolerance_m', 0.05, 'Prepend the current position when the first waypoint '
           'is farther than this [m]', min=0.0, max=100.0),
     Param('k_v_rad_per_m_s', 0.15, 'Fly-by-wire velocity P gain K_v [rad/(m/s)]', min=0.01,
           max=1.0),
-    Param('tilt_limit_deg', 8.0, 'Roll/pitch reference clamp [deg] (Table 2)', min=1.0,
+    Param('tilt_limit_deg', TILT_LIMIT_DEG, 'Roll/pitch reference clamp [deg] (Table 2)', min=1.0,
           max=30.0),
     Param('velocity_ref_timeout_s', 0.5, 'Older velocity_ref -> v_ref = 0 (brake) [s]',
           min=0.02, max=10.0),
@@ -110,8 +109,7 @@ class NavigationNode(ManagedNode):
             variant=MissionVariant.LQT if c['variant'] == 'lqt' else MissionVariant.LQT_STAR,
             v_nom_m_s=c['v_nom_m_s'], v_max_m_s=c['v_max_m_s'], a_max_m_s2=c['a_max_m_s2'],
             refine_eps_m=c['refine_eps_m'], line_speed_m_s=c['line_speed_m_s'],
-            max_points=c['max_points'], xy_max_m=c['envelope.xy_max_m'],
-            z_min_m=c['envelope.z_min_m'], z_max_m=c['envelope.z_max_m'],
+            max_points=c['max_points'], envelope=envelope_from_params(c),
             prepend_tolerance_m=c['prepend_tolerance_m'],
             velocity_ref_timeout_s=c['velocity_ref_timeout_s'], mission_z=c['mission_z'],
             fbw=FlyByWireConfig(k_v_rad_per_m_s=c['k_v_rad_per_m_s'],

@@ -1,5 +1,8 @@
 # Control layers 1-3 (quad_control). Gains are not here: each node derives them at start from
 # the vehicle parameters (quad_control/core/design.py; `python -m quad_control.core.design`).
+# The flight envelope (envelope.x_min_m ... envelope.z_max_m) is not set here: one definition
+# for the whole graph (quad_msgs_tools/core/flight_envelope.py), changed for a run in the graph
+# file's `envelope:` block (ros2_ws/config/graph.yaml).
 /**/angle_controller:
   ros__parameters:
     use_sim_time: true
@@ -16,9 +19,6 @@
     enabled_at_start: false
     state_timeout_s: 0.1
     reference_timeout_s: 1000000.0   # position_ref is published on change only
-    envelope.xy_max_m: 10.0
-    envelope.z_min_m: 0.0
-    envelope.z_max_m: 10.0
     tilt_compensation: true
 /**/position_controller:
   ros__parameters:
@@ -26,6 +26,3 @@
     enabled_at_start: false
     state_timeout_s: 0.1
     reference_timeout_s: 1000000.0
-    envelope.xy_max_m: 10.0
-    envelope.z_min_m: 0.0
-    envelope.z_max_m: 10.0

@@ -12,6 +12,9 @@ namespace: /quad
 # the complete file next to the bag and passes it to every node as vehicle_file
 vehicle: os4
 # vehicle_overrides: {mass_kg: 0.6}      # fields changed for this run (validated)
+# the flight envelope of every node of the run (goals, waypoints, scenario entries, layer
+# references); default |x|, |y| <= 10 m, 0.3 <= z <= 10 m (quad_msgs_tools/core/flight_envelope.py)
+# envelope: {x_min_m: -5.25, x_max_m: 5.25, y_min_m: -5.25, y_max_m: 5.25}
 # serve the flight live to Foxglove on ws://127.0.0.1:8765 (or: fly.sh --live-view); optional:
 # the view's end never ends the flight
 live_view: false

@@ -9,6 +9,9 @@
 #   axes[3] throttle +1 = stick up     -> climb (applied only while the other sticks rest)
 #   buttons: [0] takeoff, [1] land, [2] flip, [3] mode (fly-by-wire <-> position)
 
+# The flight envelope (envelope.x_min_m ... envelope.z_max_m) is not set here: one definition
+# for the whole graph (quad_msgs_tools/core/flight_envelope.py), changed for a run in the graph
+# file's `envelope:` block (ros2_ws/config/graph.yaml).
 /**/executive:
   ros__parameters:
     use_sim_time: true
@@ -21,9 +24,6 @@
     landed_height_m: 0.05          # on the ground: z < 0.05 m and |v| < 0.15 m/s for 0.5 s
     landed_speed_m_s: 0.15
     landed_hold_s: 0.5
-    envelope.xy_max_m: 10.0        # goal_pose envelope
-    envelope.z_min_m: 0.3
-    envelope.z_max_m: 10.0
     ref_republish_period_s: 1.0
     mission_start_tolerance_m: 0.5
     loop_arm_timeout_s: 5.0
@@ -59,12 +59,9 @@
     refine_eps_m: 0.0              # 0 = no midpoint insertion
     line_speed_m_s: 2.0            # LQT*
     max_points: 50
-    envelope.xy_max_m: 10.0
-    envelope.z_min_m: 0.3
-    envelope.z_max_m: 10.0
     prepend_tolerance_m: 0.05
     k_v_rad_per_m_s: 0.15          # fly-by-wire velocity P gain
-    tilt_limit_deg: 8.0
+    # tilt_limit_deg: Table 2 clamp (quad_msgs_tools/core/limits.py); set it here to change it
     velocity_ref_timeout_s: 0.5
     state_timeout_s: 0.1
     mission_z: plan                # plan: waypoint z planned with x, y | hold: planar (WARN)

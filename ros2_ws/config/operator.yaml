@@ -11,6 +11,9 @@
 #   buttons: [0] takeoff, [1] land, [2] flip, [3] mode (fly-by-wire <-> position)
 # The navigation layer's joystick mapping must use these indices.
 
+# The flight envelope (envelope.x_min_m ... envelope.z_max_m) is not set here: one definition
+# for the whole graph (quad_msgs_tools/core/flight_envelope.py), changed for a run in the graph
+# file's `envelope:` block (ros2_ws/config/graph.yaml).
 /**/joystick:
   ros__parameters:
     use_sim_time: true
@@ -37,12 +40,6 @@
 /**/waypoints:
   ros__parameters:
     use_sim_time: true
-    envelope_x_min: -10.0
-    envelope_x_max: 10.0
-    envelope_y_min: -10.0
-    envelope_y_max: 10.0
-    envelope_z_min: 0.3
-    envelope_z_max: 10.0
     max_points: 100
     min_spacing_m: 0.01
     wait_for_subscriber_s: 10.0
@@ -51,12 +48,6 @@
 /**/goal:
   ros__parameters:
     use_sim_time: true
-    envelope_x_min: -10.0
-    envelope_x_max: 10.0
-    envelope_y_min: -10.0
-    envelope_y_max: 10.0
-    envelope_z_min: 0.3
-    envelope_z_max: 10.0
     wait_for_subscriber_s: 10.0
     frame_id: world
 
@@ -64,12 +55,6 @@
   ros__parameters:
     use_sim_time: true
     scenario_file: ''
-    envelope_x_min: -10.0
-    envelope_x_max: 10.0
-    envelope_y_min: -10.0
-    envelope_y_max: 10.0
-    envelope_z_min: 0.3
-    envelope_z_max: 10.0
     max_points: 100
     min_spacing_m: 0.01
     service_timeout_s: 10.0

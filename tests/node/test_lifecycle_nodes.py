@@ -32,7 +32,7 @@ BAD = {   # name: (parameter, a value the node must refuse)
     'plant_sim': ('rotor_scale', [1.0, 1.0]),
     'angle_controller': ('max_thrust_n', -5.0),
     'height_controller': ('state_timeout_s', 0.0),
-    'position_controller': ('envelope.xy_max_m', 0.0),
+    'position_controller': ('envelope.z_min_m', -1.0),
     'navigation': ('variant', 'sideways'),
     'looping': ('flip_rate_rad_s', 0.5),
     'executive': ('rate_hz', 1.0),

@@ -54,7 +54,7 @@ def test_invalid_goal_and_points_arguments(ros_env):
     assert r.returncode == 1 and 'goal: z=0.1 is below the envelope minimum 0.3' in r.stderr
     r = _run(WAYPOINTS, ['--points', '0,0,5;1,0,nan'], ros_env)
     assert r.returncode == 1 and '--points: point 2: z=nan is not a finite number' in r.stderr
-    r = _run(WAYPOINTS, ['--points', '0,0,5'], ros_env, params={'envelope_z_min': 20.0})
+    r = _run(WAYPOINTS, ['--points', '0,0,5'], ros_env, params={'envelope.z_min_m': 20.0})
     assert r.returncode == 2 and "envelope" in r.stderr   # a refused parameter set
 
 

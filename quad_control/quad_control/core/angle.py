@@ -21,9 +21,10 @@ from typing import Optional, Sequence
 import numpy as np
 
 from quad_control.core.mixer import Mixer, MixResult
+from quad_msgs_tools.core.limits import TILT_LIMIT_DEG
 from quad_plant.core.rotation import tilt_error_body, wrap_angle  # noqa: F401 (re-exported)
 
-ANGLE_LIMIT_RAD = math.radians(8.0)  # paper Table 2
+ANGLE_LIMIT_RAD = math.radians(TILT_LIMIT_DEG)  # paper Table 2
 
 
 @dataclass(frozen=True)

@@ -29,9 +29,9 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 
 from quad_msgs_tools.bag.common import BagError, check_bag_dir, Progress
+from quad_msgs_tools.core.limits import TILT_LIMIT_DEG
 
 U_MAX_V = 12.0          # motor voltage limit (MODEL_SPEC 4.1)
-TILT_LIMIT_DEG = 8.0    # tilt-command saturation of the position layer (MODEL_SPEC 9.3)
 SAT_EPS_V = 1e-3        # a voltage within this of 0 or U_max counts as saturated
 TILT_EPS_DEG = 1e-3
 

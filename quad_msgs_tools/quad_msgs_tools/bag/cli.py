@@ -18,6 +18,8 @@ import json
 from pathlib import Path
 import sys
 
+from quad_msgs_tools.core.limits import TILT_LIMIT_DEG
+
 
 def _default_plot_dir(bag: Path) -> Path:
     return bag.parent / f'{bag.name}_plots'
@@ -114,8 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument('bag')
     s.add_argument('--json', action='store_true')
     s.add_argument('-o', '--output', help='write to this file instead of stdout')
-    s.add_argument('--tilt-limit-deg', type=float, default=8.0,
-                   help='tilt command counted as saturated at this angle (default 8)')
+    s.add_argument('--tilt-limit-deg', type=float, default=TILT_LIMIT_DEG,
+                   help=f'tilt command counted as saturated at this angle (default '
+                        f'{TILT_LIMIT_DEG:g}, Table 2)')
     s.add_argument('--u-max-v', type=float, default=12.0, help='motor voltage limit (12)')
     s.set_defaults(func=cmd_metrics)
 

@@ -10,7 +10,8 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.utilities import remove_ros_args
 
-from quad_msgs_tools.node_utils import ConfigError, Param
+from quad_msgs_tools.node_utils import (ConfigError, ENVELOPE_PARAMS as NODE_ENVELOPE_PARAMS,
+                                       envelope_from_params, Param)
 from quad_msgs_tools.operator.mission_io import Envelope, Limits
 from quad_msgs_tools.paths import scenarios_dir
 
@@ -31,14 +32,9 @@ def resolve_operator_file(name: str) -> str:
     return str(SCENARIOS_DIR / p)
 
 
+#: the operator tools' parameters: the graph's one flight envelope plus the mission limits
 ENVELOPE_PARAMS = [
-    Param('envelope_x_min', -10.0, 'flight envelope: minimum x [m] (world)', -1000.0, 1000.0),
-    Param('envelope_x_max', 10.0, 'flight envelope: maximum x [m] (world)', -1000.0, 1000.0),
-    Param('envelope_y_min', -10.0, 'flight envelope: minimum y [m] (world)', -1000.0, 1000.0),
-    Param('envelope_y_max', 10.0, 'flight envelope: maximum y [m] (world)', -1000.0, 1000.0),
-    Param('envelope_z_min', 0.3, 'flight envelope: minimum z [m] (world, above ground)',
-          0.0, 1000.0),
-    Param('envelope_z_max', 10.0, 'flight envelope: maximum z [m] (world)', 0.0, 1000.0),
+    *NODE_ENVELOPE_PARAMS,
     Param('max_points', 100, 'most waypoints one mission may have', 1, 100000),
     Param('min_spacing_m', 0.01, 'consecutive waypoints closer than this are refused [m]',
           0.0, 100.0),
@@ -47,12 +43,8 @@ ENVELOPE_PARAMS = [
 
 def envelope_from(values: dict[str, Any]) -> tuple[Envelope, Limits]:
     """Envelope and limits from declared parameter values (ConfigError naming the parameter)."""
-    try:
-        env = Envelope(*(float(values[f'envelope_{a}_{m}']) for a in 'xyz'
-                         for m in ('min', 'max')))
-    except ValueError as exc:
-        raise ConfigError(f"parameters 'envelope_*': {exc}") from None
-    return env, Limits(int(values['max_points']), float(values['min_spacing_m']))
+    return (envelope_from_params(values),
+            Limits(int(values['max_points']), float(values['min_spacing_m'])))
 
 
 def split_args(argv: Sequence[str] | None, parser: argparse.ArgumentParser

@@ -24,40 +24,11 @@ from typing import Any, Iterable, Sequence
 
 import yaml
 
+from quad_msgs_tools.core.flight_envelope import Envelope  # noqa: F401 - the operator's envelope
+
 
 class InputError(ValueError):
     """An operator input file or argument was refused; the message names the bad entry."""
-
-
-@dataclass(frozen=True)
-class Envelope:
-    """The flight envelope [m] (world frame) every operator position must lie in.
-
-    Defaults follow the paper's 5.25 m manoeuvres with margin: |x|, |y| <= 10 m, 0.3 <= z <= 10 m.
-    """
-
-    x_min: float = -10.0
-    x_max: float = 10.0
-    y_min: float = -10.0
-    y_max: float = 10.0
-    z_min: float = 0.3
-    z_max: float = 10.0
-
-    def __post_init__(self) -> None:
-        for axis in 'xyz':
-            lo, hi = getattr(self, f'{axis}_min'), getattr(self, f'{axis}_max')
-            if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
-                raise ValueError(f'envelope {axis}: minimum {lo} must be below maximum {hi}')
-
-    def violation(self, x: float, y: float, z: float) -> str:
-        """'' if inside, else the reason, e.g. ``z=-1.0 is below the envelope minimum 0.3``."""
-        for axis, v in (('x', x), ('y', y), ('z', z)):
-            lo, hi = getattr(self, f'{axis}_min'), getattr(self, f'{axis}_max')
-            if v < lo:
-                return f'{axis}={v:g} is below the envelope minimum {lo:g}'
-            if v > hi:
-                return f'{axis}={v:g} is above the envelope maximum {hi:g}'
-        return ''
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 
 from quad_navigation.core import eskf
+from quad_plant.core.params import VehicleParams
 from quad_plant.core.sensors import (HeightSample, ImuSample, PositionFix, SensorSuiteConfig)
 
 __all__ = ['Health', 'EstimatorConfig', 'NavEstimate', 'StateEstimator', 'chi2_gate']
@@ -132,7 +133,7 @@ class EstimatorConfig:
     max_consecutive_rejections: int = 20
     history_s: float = 0.5
     imu_rate_hz: float = 500.0
-    gravity_m_s2: float = 9.806
+    gravity_m_s2: float = VehicleParams.gravity_m_s2
     backend: str = 'numba'
 
     def __post_init__(self) -> None:

@@ -22,6 +22,9 @@ from typing import Optional, Tuple
 
 import numpy as np
 
+from quad_msgs_tools.core.limits import TILT_LIMIT_DEG
+from quad_plant.core.params import VehicleParams
+
 __all__ = [
     'FlyByWireConfig',
     'StickInput',
@@ -56,7 +59,7 @@ class FlyByWireConfig:
     """
 
     k_v_rad_per_m_s: float = 0.15
-    tilt_limit_rad: float = math.radians(8.0)
+    tilt_limit_rad: float = math.radians(TILT_LIMIT_DEG)
     v_max_m_s: float = 2.0
     deadband: float = 0.05
     scale_x: float = 1.0
@@ -66,7 +69,7 @@ class FlyByWireConfig:
     rest_v_ref_m_s: float = 0.05
     rest_v_m_s: float = 0.2
     drag_per_s: float = 0.1505
-    gravity_m_s2: float = 9.806
+    gravity_m_s2: float = VehicleParams.gravity_m_s2
 
     def __post_init__(self) -> None:
         if not self.k_v_rad_per_m_s > 0.0:

@@ -23,6 +23,9 @@ from typing import Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from quad_msgs_tools.core.limits import TILT_LIMIT_DEG
+from quad_plant.core.params import VehicleParams
+
 __all__ = [
     'G_M_S2',
     'T_U_M_S2_PER_DEG',
@@ -52,13 +55,12 @@ __all__ = [
 ]
 
 #: Gravity [m/s^2] (MODEL_SPEC section 1).
-G_M_S2 = 9.806
+G_M_S2 = VehicleParams.gravity_m_s2
 #: Double-integrator gain per degree of tilt, T_u = g*pi/180 [m/s^2/deg] (section 8.3).
 T_U_M_S2_PER_DEG = G_M_S2 * np.pi / 180.0
 #: LQT sample time [s] (section 6: LQT at 100 Hz).
 TS_S = 0.01
 #: Tilt clamp applied after the LQT [deg] (Table 2).
-TILT_LIMIT_DEG = 8.0
 #: Table 3 weights (x, y).
 TABLE3_Q = (0.6569, 0.6569)
 TABLE3_R = (0.0328, 0.0318)

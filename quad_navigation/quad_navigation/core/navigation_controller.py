@@ -23,6 +23,7 @@ from typing import Any, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from quad_msgs_tools.core.flight_envelope import Envelope
 from quad_plant.core.rotation import world_to_yaw_frame
 
 from .executive_controller import Effect, VehicleSample
@@ -44,7 +45,8 @@ class NavigationConfig:
         refine_eps_m: midpoint insertion tolerance [m] (0 = off).
         line_speed_m_s: LQT* speed along the legs [m/s].
         max_points: most waypoints in one mission.
-        xy_max_m, z_min_m, z_max_m: the waypoint envelope [m].
+        envelope: the flight envelope every waypoint must lie in
+            (quad_msgs_tools.core.flight_envelope, the graph's one definition).
         prepend_tolerance_m: prepend the vehicle's position when the first waypoint is farther.
         velocity_ref_timeout_s: an older velocity reference counts as zero (brake) [s].
         workspace_limit_m: the planned reference must stay in |x|, |y| <= this (Table 2's
@@ -67,9 +69,7 @@ class NavigationConfig:
     refine_eps_m: float = 0.0
     line_speed_m_s: float = 2.0
     max_points: int = 50
-    xy_max_m: float = 10.0
-    z_min_m: float = 0.3
-    z_max_m: float = 10.0
+    envelope: Envelope = field(default_factory=Envelope)
     prepend_tolerance_m: float = 0.05
     velocity_ref_timeout_s: float = 0.5
     workspace_limit_m: Optional[float] = None
@@ -225,12 +225,9 @@ class NavigationController:
             x, y, z = (float(v) for v in p)
             if not all(math.isfinite(v) for v in (x, y, z)):
                 raise ValueError(f'waypoint {i} has a NaN or Inf coordinate')
-            if abs(x) > c.xy_max_m or abs(y) > c.xy_max_m:
-                raise ValueError(f'waypoint {i} ({x:g}, {y:g}) outside |x|,|y| <= '
-                                 f'{c.xy_max_m:g} m')
-            if not c.z_min_m <= z <= c.z_max_m:
-                raise ValueError(f'waypoint {i} z={z:g} outside [{c.z_min_m:g}, '
-                                 f'{c.z_max_m:g}] m')
+            why = c.envelope.violation(x, y, z)
+            if why:
+                raise ValueError(f'waypoint {i}: {why}')
             pts.append((x, y, z))
         return np.array(pts, dtype=float)
 

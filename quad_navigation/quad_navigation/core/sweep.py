@@ -77,6 +77,8 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from quad_msgs_tools.core.limits import TILT_LIMIT_DEG  # the layers' tilt clamp (Table 2)
+
 __all__ = ['Axis', 'Draw', 'SweepSpec', 'RunSetup', 'Flight', 'Scenario', 'StepScenario',
            'SquareScenario', 'MissionNotStarted', 'SCENARIOS', 'build_setup', 'flight_metrics',
            'run_one', 'SweepTable', 'SweepResult', 'run_sweep', 'plot_sweep', 'describe',
@@ -88,7 +90,6 @@ NAMESPACES = ('vehicle', 'design', 'gains', 'rotor_scale', 'wind', 'runner', 'na
 METRICS = ('tracking_rms_m', 'overshoot_m', 'overshoot_pct', 'final_error_m', 'energy_j',
            'E_u_deg2_s', 'sat_pct', 'max_tilt_deg', 'crash', 'crash_t_s')
 CRASH_SPEED_M_S = 1.0   # a ground contact faster than this is a crash [m/s] [PROP]
-TILT_LIMIT_DEG = 8.0    # the position / navigation layers' tilt clamp (Table 2)
 STATUS_COLUMNS = ('run', 'status', 'error')
 
 

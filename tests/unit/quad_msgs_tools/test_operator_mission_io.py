@@ -103,7 +103,7 @@ def test_points_argument_and_custom_envelope():
     with pytest.raises(InputError, match=r'point 1: x=2.5 is above the envelope maximum 2'):
         parse_points_arg('2.5,0,1', small)
     with pytest.raises(ValueError, match='minimum'):
-        Envelope(z_min=5.0, z_max=1.0)
+        Envelope(z_min_m=5.0, z_max_m=1.0)
 
 
 def test_goal_validation(tmp_path):
