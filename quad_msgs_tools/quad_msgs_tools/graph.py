@@ -53,6 +53,8 @@ from quad_msgs_tools.testing import NodeProcess, node_argv
 
 WS = paths.workspace_dir()    # config/ and scenarios/: the source tree's ros2_ws or share/
 COMMON_PARAMS = ('use_sim_time',)
+#: a request to start sim time unanswered this long [s, wall] is sent again
+RESEND_S = 5.0
 VEHICLE_KEY = 'vehicle'    # --set vehicle.FIELD=VALUE overrides a field of the run's vehicle
 DEFAULT_STARTUP_TIMEOUT_S = 300.0
 
@@ -521,17 +523,17 @@ class GraphRun:
         clock_nodes = [n for n in self.managed
                        if 'hold_sim_time' in (declared_parameters(self.by_module(n)) or ())]
         for n in clock_nodes:
-            fut = None
-            while fut is None:
-                fut = mgr.set_bool_parameter(n, 'hold_sim_time', False)
-                if fut is None:
-                    mgr.spin(0.05)
-                    if time.monotonic() > deadline:
-                        return f'{n}: its set_parameters service never came up'
-            while not fut.done():
+            fut, asked = None, 0.0
+            while fut is None or not fut.done():
+                if fut is None or time.monotonic() > asked + RESEND_S:
+                    # (again after RESEND_S without an answer: releasing the hold twice is
+                    # harmless, a lost request or answer must not stall the start)
+                    fut = mgr.set_bool_parameter(n, 'hold_sim_time', False) or fut
+                    asked = time.monotonic() if fut is not None else asked
                 mgr.spin(0.05)
                 if time.monotonic() > deadline:
-                    return f'{n} did not answer the request to start sim time'
+                    return (f'{n}: its set_parameters service never came up' if fut is None
+                            else f'{n} did not answer the request to start sim time')
             res = fut.result()
             if res is None or not all(r.successful for r in res.results):
                 return f'{n} refused to start sim time'

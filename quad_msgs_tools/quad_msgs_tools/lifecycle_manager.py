@@ -79,7 +79,11 @@ class LifecycleManager:
         self._change = {n: self.node.create_client(ChangeState, f'{n}/change_state')
                         for n in managed}
         self._get = {n: self.node.create_client(GetState, f'{n}/get_state') for n in managed}
-        self._params: dict[str, object] = {}
+        # created with the others, long before sim time is started through them: a client
+        # made just before its first call can see the service ready before the server has
+        # matched the client's response reader, and that first answer is lost
+        self._params = {n: self.node.create_client(SetParameters, f'{n}/set_parameters')
+                        for n in managed}
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag,
                                       qos.DIAGNOSTICS)
         self.node.create_subscription(String, topics.MODE, self._on_mode, qos.LATCHED)

@@ -39,7 +39,8 @@ Parameters:
     tick_hz (double, 50.0): how often the timetable is checked (node clock), joy_rate_hz (50.0).
     wait_for_nodes (string[], none): managed nodes that must all be ``active`` (lifecycle
         ``get_state``) before the timetable starts; the player says so while it waits, then
-        reports ``ready`` on /diagnostics (status ``scenario: ready``, with ``end_s``). The graph
+        reports ``ready`` on /diagnostics (status ``scenario: ready``, with ``end_s``; again
+        every second until sim time runs). The graph
         runner passes the graph's managed nodes and starts sim time after that report.
     graph_timeout_s (300.0): wall-clock limit of that wait (exit 1 naming the nodes not
         active).
@@ -130,6 +131,7 @@ class ScenarioNode(Node):
         self._op_started_s = 0.0
         self._last_clock_ns = -1
         self._last_clock_wall = time.monotonic()
+        self._next_ready_s = float('inf')
         self._graph = GraphWait(self, [n for n in v['wait_for_nodes'] if n],
                                 v['graph_timeout_s'])
         self.create_timer(1.0 / v['tick_hz'], self._tick)              # node clock (sim)
@@ -152,6 +154,11 @@ class ScenarioNode(Node):
             self.get_logger().info(f'timetable started at clock {now * 1e-9:.3f} s')
         return (now - self._start_ns) * 1e-9
 
+    def _say_ready(self) -> None:
+        self._diag.report(diagnostics.OK, 'ready', name='ready', scenario=self.scenario.name,
+                          end_s=self.scenario.end_s)
+        self._next_ready_s = time.monotonic() + 1.0
+
     def _finish(self, code: int, why: str) -> None:
         if self.exit_code is None:
             log = self.get_logger().info if code == EXIT_OK else self.get_logger().error
@@ -172,10 +179,11 @@ class ScenarioNode(Node):
             if not self._graph.done:
                 self._last_clock_wall = time.monotonic()
                 return
-            self._diag.report(diagnostics.OK, 'ready', name='ready', scenario=self.scenario.name,
-                              end_s=self.scenario.end_s)
+            self._say_ready()
             self.get_logger().info(f'ready: the timetable starts with sim time '
                                    f'(ends at t={self.scenario.end_s:g} s)')
+        if self._start_ns is None and time.monotonic() >= self._next_ready_s:
+            self._say_ready()        # again until sim time runs: one report can be lost
         t = self._now_s()
         stalled = time.monotonic() - self._last_clock_wall
         # Before sim time first moves, the graph is still starting (its runner starts sim time
@@ -385,6 +393,11 @@ class GraphWait:
         if all(s == 'active' for s in self.states.values()):
             self.done = True
             self._node.get_logger().info('graph active: every node it needs is active')
+            # the clients are not needed any more: every entity left in the wait set costs
+            # the SingleThreadedExecutor time on each of the flight's /clock messages
+            for cli in self._clients.values():
+                self._node.destroy_client(cli)
+            self._clients = {}
             return True, ''
         if now > self._deadline:
             missing = [f'{n} ({s})' for n, s in self.states.items() if s != 'active']
