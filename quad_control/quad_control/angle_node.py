@@ -11,8 +11,8 @@ Subscribes
     angle/enable      std_msgs/Bool (transient local) the executive's switch
     looping/state     std_msgs/String (transient local) CONTROL_ACTIVATION / ABORTED: the
                                                       level-first law on the quaternion tilt
-    motor_cmd         sensor_msgs/JointState          the other angle instance's commands (hot
-                                                      standby: who is in command)
+    motor_cmd         sensor_msgs/JointState          the other instance's commands (role
+                                                      standby only: who is in command)
     mode              std_msgs/String (transient local) FAILSAFE:LOOP_LOST: level first too
 Publishes
     motor_cmd         sensor_msgs/JointState          effort = voltage [V], rotor_1..rotor_4;
@@ -121,13 +121,18 @@ class AngleControllerNode(LayerNode):
         self.guarded_sub(QuaternionStamped, topics.ATTITUDE_CMD, self._on_attitude,
                          qos.COMMAND)
         self.guarded_sub(WrenchStamped, topics.THRUST_CMD, self._on_thrust, qos.COMMAND)
-        self.sub(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.SUPERVISION)
+        if self.cfg['role'] == 'standby':
+            # only the standby watches the other instance's commands (the primary would take
+            # its own 500 Hz stream back for nothing: one callback per frame on the hot path)
+            self.sub(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.SUPERVISION)
         self.level_first = False
         self.loop_level_first = False
         self.mode_level_first = False
         self.sub(String, topics.state_topic('looping'), self._on_looping, qos.LATCHED)
         self.sub(String, topics.MODE, self._on_mode, qos.LATCHED)
-        self.timer(0.01, self._takeover_check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if self.cfg['role'] == 'standby':
+            self.timer(0.01, self._takeover_check,
+                       clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.timer(0.02, self._watchdog)
         self.timer(1.0, self._health)
 

@@ -27,13 +27,18 @@ Parameters:
     discovery_period_s (float, 1.0): period of the graph re-check for new topics.
     queue_depth (int, 1000): subscription history depth (covers a ~0.5 s executor stall at the
         full quad traffic of ~1.5k msgs/s).
+    poll_period_s (float, 0.005): the recording subscriptions are not executor callbacks: every
+        poll (wall clock) takes all queued messages of every topic at once (a few per cent of a
+        core instead of ~250 us of executor work per message).
     diagnostics_period_s (float, 1.0): period of the /diagnostics status.
     ready_topics (str[], ['odom', 'imu', 'mode']): once each of these is recorded (its
-        subscription matched a publisher), the recorder says ``ready`` once on /diagnostics
-        (status ``<node>: ready``): the graph runner starts sim time only after that.
+        subscription matched a publisher), the recorder says ``ready`` on /diagnostics (status
+        ``<node>: ready``, at once and then with every periodic status): the graph runner
+        starts sim time only after that.
 
-Timestamps: the bag time of a message is its receive time on the node clock (so sim time with
-use_sim_time:=true). Under sim time, messages received before the first /clock are held (up to
+Timestamps: the bag time of a message is the node clock (so sim time with use_sim_time:=true) at
+the poll that took it: within one poll period (wall) of its arrival, and sim time itself moves in
+/clock steps (5 ms). Under sim time, messages received before the first /clock are held (up to
 10000) and written with the first valid clock time.
 
 SIGINT and SIGTERM close the bag cleanly (metadata.yaml written, journal removed), exit code 0
@@ -46,6 +51,7 @@ import datetime
 import time
 from pathlib import Path
 
+import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -56,8 +62,8 @@ from quad_msgs_tools import paths, topics as T
 from quad_msgs_tools.bag.common import BagError
 from quad_msgs_tools.bag.record import BagWriter
 from quad_msgs_tools.diagnostics import DiagnosticsReporter, OK, WARN
-from quad_msgs_tools.node_utils import StopOnSignal
-from quad_msgs_tools.node_utils import ConfigError, declare_parameters, Param
+from quad_msgs_tools.node_utils import (ConfigError, declare_parameters, Param, run_node,
+                                       STOP)
 
 MAX_PENDING = 10000
 
@@ -73,6 +79,8 @@ PARAMS = (
     Param('discovery_period_s', 1.0, 'period of the graph re-check for new topics',
           min=0.1, max=60.0, read_only=True),
     Param('queue_depth', 1000, 'subscription history depth', min=1, max=100000, read_only=True),
+    Param('poll_period_s', 0.005, 'period of the take of every queued message [s, wall]',
+          min=0.001, max=0.1, read_only=True),
     Param('diagnostics_period_s', 1.0, 'period of the /diagnostics status', min=0.1, max=60.0,
           read_only=True),
     Param('ready_topics', ['odom', 'imu', 'mode'],
@@ -152,6 +160,14 @@ class RecorderNode(Node):
         self._next_not_ready_say = time.monotonic() + 5.0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag = DiagnosticsReporter(self)
+        # The recording subscriptions live on a second node that no executor spins: the poll
+        # timer takes every queued message of every topic in one pass (TOOLCHAIN: one executor
+        # pass per message costs ~250 us; the take ~10 us). At ~1.5k msgs/s of flight traffic
+        # that is the difference between a third of a core and a few per cent.
+        self._reader = rclpy.create_node(
+            f'{self.get_name()}_reader', namespace=self.get_namespace(), context=self.context,
+            use_global_arguments=False, start_parameter_services=False, enable_rosout=False)
+        self.create_timer(float(p['poll_period_s']), self.poll, clock=steady)
         self.create_timer(float(p['flush_period_s']), self._flush, clock=steady)
         self.create_timer(float(p['discovery_period_s']), self._discover, clock=steady)
         self.create_timer(0.1, self._check_ready, clock=steady)
@@ -190,9 +206,8 @@ class RecorderNode(Node):
             self._conns[topic] = conn
             self._single_pub[topic] = len(infos) == 1
             self.dropped[topic] = 0
-            self._subs[topic] = self.create_subscription(
-                cls, topic, lambda data, info, t=topic: self._on_msg(t, data, info),
-                subscription_qos(offered, self._depth), raw=True)
+            self._subs[topic] = self._reader.create_subscription(
+                cls, topic, _never_called, subscription_qos(offered, self._depth), raw=True)
             self.get_logger().info(f'recording {topic} [{msgtype}]')
 
     def _check_ready(self) -> None:
@@ -214,9 +229,28 @@ class RecorderNode(Node):
         self.ready = True
         self._diag.report(OK, 'ready', name='ready', bag=str(self.bag_path),
                           topics=len(self._subs))
+        # ... and again with every periodic status: a start-up waits on it, and one report can
+        # be lost in the burst of /diagnostics while eight nodes activate (KEEP_LAST queues)
+        self._diag.set_status('ready', OK, 'ready', bag=str(self.bag_path))
         self.get_logger().info(f'ready: recording {", ".join(self._ready_topics)}')
 
     # -- recording ----------------------------------------------------------------------
+
+    def poll(self, limit: int = 20000) -> int:
+        """Take and record every message queued in the readers (at most ``limit``); the
+        number taken."""
+        n = 0
+        for topic, sub in list(self._subs.items()):
+            if sub is None:
+                continue
+            while n < limit:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                n += 1
+                self._on_msg(topic, taken[0], taken[1])
+        return n
 
     def _on_msg(self, topic: str, data: bytes, info: dict) -> None:
         if self._closed:
@@ -291,7 +325,15 @@ class RecorderNode(Node):
 
     def destroy_node(self) -> None:
         self.close_bag()
+        try:
+            self._reader.destroy_node()
+        except Exception:  # noqa: BLE001 - shutting down anyway
+            pass
         super().destroy_node()
+
+
+def _never_called(_data) -> None:
+    """The readers' callback: their node is never spun; RecorderNode.poll takes the data."""
 
 
 def _import_type(msgtype: str):
@@ -305,49 +347,33 @@ def drain(node, executor, quiet_s: float = 0.05, limit_s: float = 2.0) -> None:
     before the recorder, so the last samples they published (a backlog of a fraction of a
     second on a loaded machine) are waiting in the readers. Spins until nothing arrives for
     ``quiet_s`` (bounded by ``limit_s`` of wall time, for a publisher that never stops)."""
-    import time
     t_end = time.monotonic() + limit_s
     last_n, t_quiet = node.received, time.monotonic() + quiet_s
     while time.monotonic() < min(t_end, t_quiet):
         try:
-            executor.spin_once(timeout_sec=0.01)
+            executor.spin_once(timeout_sec=0.01)   # /clock: the time the backlog is written at
+            node.poll()
         except Exception:  # noqa: BLE001 - a context already going down: close what we have
             return
         if node.received != last_n:
             last_n, t_quiet = node.received, time.monotonic() + quiet_s
 
 
+def _spin(node: RecorderNode, executor) -> None:
+    """Until SIGINT/SIGTERM: serve the timers (the poll takes the messages); then drain."""
+    while not STOP.is_set() and rclpy.ok():
+        executor.spin_once(timeout_sec=0.1)
+    drain(node, executor)
+
+
 def main(args=None) -> None:
-    """Spin until SIGINT/SIGTERM, then close the bag: exit 0 (2 on a refused parameter)."""
+    """Spin until SIGINT/SIGTERM, then close the bag: exit 0 (2 on a refused parameter).
+
+    node_utils.run_node destroys the node (which closes the bag) before rclpy shuts down, so
+    the closing log line still reaches rosout. The SingleThreadedExecutor serves only timers
+    and /clock here: the recording readers are polled, never executor callbacks."""
     import sys
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
-    stop = StopOnSignal().install()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    code = 0
-    try:
-        node = RecorderNode()
-        executor = SingleThreadedExecutor()  # (EventsExecutor fails on raw subscriptions)
-        executor.add_node(node)
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-        drain(node, executor)
-    except ConfigError as exc:
-        print(f'ERROR: {exc}', file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close_bag()  # before the context goes down: the log line still reaches rosout
-            try:
-                node.destroy_node()
-            except Exception:  # noqa: BLE001 - shutting down anyway
-                pass
-        rclpy.try_shutdown()
-    sys.exit(code)
+    sys.exit(run_node(RecorderNode, args, spin=_spin, executor_kind='single'))
 
 
 if __name__ == '__main__':
