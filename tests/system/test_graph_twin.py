@@ -23,7 +23,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from tests_common import alive, pids_started, REPO
+from tests_common import alive, graph_twin, pids_started, REPO
 
 SCENARIO = REPO / 'ros2_ws' / 'scenarios' / 'table1_timetable.yaml'
 T_OFFSET_S = 20.0      # the scenario's time_offset_s: Table 1's t = 0
@@ -46,19 +46,7 @@ def graph_flight(tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def twin(graph_flight):
-    from experiments.bag_flight import align_to_graph
-    from quad_msgs_tools.operator.scenario import load_scenario
-    from quad_navigation.core import batch_mission as bm
-    from quad_navigation.core.executive import Mode
-    from quad_plant.core.params import os4_params
-    fl, _ = graph_flight
-    sc = load_scenario(SCENARIO)
-    tt, joy = bm.timetable_from_scenario(sc)
-    m = bm.MissionRunner(os4_params(), align_to_graph(tt, fl.executive_transitions),
-                         joystick=joy, initial_position_m=(0.0, 0.0, 0.0),
-                         initial_mode=Mode.LANDED)
-    m.run_until(sc.end_s)
-    return m
+    return graph_twin(SCENARIO, graph_flight[0])
 
 
 def test_fly_sh_flies_the_table1_scenario(graph_flight):

@@ -10,9 +10,7 @@ plant's own counter, and (issue 14) the mission's tracking error against the rec
 trajectory_ref equal to the batch twin's within 1 cm.
 """
 import json
-import os
 from pathlib import Path
-import re
 import signal
 import subprocess
 import time
@@ -21,38 +19,20 @@ import numpy as np
 import pytest
 import yaml
 
+from tests_common import alive, graph_twin, pids_started
+
 REPO = Path(__file__).resolve().parents[2]
 FLY = REPO / 'ros2_ws' / 'scripts' / 'fly.sh'
 GRAPH = REPO / 'ros2_ws' / 'config' / 'graph.yaml'
 
 
-def _pids(text: str) -> dict[str, int]:
-    return {m.group(1): int(m.group(2))
-            for m in re.finditer(r'started (\S+) \(pid (\d+)\)', text)}
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    # a zombie of an exited child still answers kill(0): look at its state
-    try:
-        return Path(f'/proc/{pid}/stat').read_text().split()[2] != 'Z'
-    except OSError:
-        return False
-
-
-def _short_graph(tmp_path: Path, scenario: Path, rtf: float = 3.0,
-                 lockstep_timeout_s: float | None = None) -> Path:
+def _short_graph(tmp_path: Path, scenario: Path, rtf: float = 3.0) -> Path:
     spec = yaml.safe_load(GRAPH.read_text())
     for n in spec['nodes']:
         if n['name'] == 'scenario':
             n['args'] = ['--file', str(scenario)]
         if n['name'] == 'plant_sim':
             n.setdefault('set', {})['real_time_factor'] = rtf
-            if lockstep_timeout_s is not None:
-                n['set']['lockstep_timeout_s'] = lockstep_timeout_s
     out = tmp_path / 'graph.yaml'
     out.write_text(yaml.safe_dump(spec))
     return out
@@ -81,9 +61,9 @@ def test_fly_script_records_and_scores_a_short_scenario(first_run_flight):
     fl = first_run_flight
     run_dir, out = fl.run_dir, fl.out
     assert fl.returncode == 0, out[-4000:]
-    pids = _pids(out)
+    pids = pids_started(out)
     assert {'recorder', 'plant_sim', 'executive', 'scenario'} <= set(pids), out
-    assert not [n for n, p in pids.items() if _alive(p)], out
+    assert not [n for n, p in pids.items() if alive(p)], out
     bag = run_dir / 'bag'
     assert (bag / 'metadata.yaml').exists()
     assert (run_dir / 'plots').is_dir() and any((run_dir / 'plots').glob('*.png'))
@@ -118,24 +98,13 @@ def _trajectory_ref_metrics_equal_the_twin(bag: Path, scenario: Path, m: dict) -
     """Issue 14: the recorded mission scored against trajectory_ref (quad-bag metrics, the
     TRAJECTORY segments) equals what the batch twin computes for the same mission within 1 cm
     (the twin sends each request when the graph's executive accepted it, as test_graph_twin)."""
-    import tests_common  # noqa: F401 - puts the repository root on sys.path (experiments/)
-    from experiments.bag_flight import align_to_graph
     from quad_msgs_tools.bag.analyze import load_flight, tracking_by_segment
-    from quad_msgs_tools.operator.scenario import load_scenario
-    from quad_navigation.core import batch_mission as bm
-    from quad_navigation.core.executive import Mode
-    from quad_plant.core.params import os4_params
     segs = [s for s in m['segments'] if str(s['mode']).startswith('TRAJECTORY')]
     assert segs and all(s['tracking']['reference'] == 'trajectory_ref' for s in segs), segs
     fl = load_flight(bag)
     graph = tracking_by_segment(fl, [(s['mode'], s['t_start_s'],
                                       s['t_start_s'] + s['duration_s']) for s in segs])
-    sc = load_scenario(scenario)
-    tt, joy = bm.timetable_from_scenario(sc)
-    twin = bm.MissionRunner(os4_params(), align_to_graph(tt, fl.executive_transitions),
-                            joystick=joy, initial_position_m=(0.0, 0.0, 0.0),
-                            initial_mode=Mode.LANDED)
-    twin.run_until(sc.end_s)
+    twin = graph_twin(scenario, fl)
     b, log = twin.runner.log(), twin.log()
     n = min(len(b.t_s), len(log.t_s))
     k = np.array([mo.startswith('TRAJECTORY') for mo in log.mode[:n]])
@@ -221,9 +190,9 @@ def test_graph_stops_everything_on_ctrl_c(tmp_path, short_scenario, ros_env):
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 130, out
-    pids = _pids(out)
+    pids = pids_started(out)
     assert len(pids) >= 8, out
-    assert not [n for n, p in pids.items() if _alive(p)], out
+    assert not [n for n, p in pids.items() if alive(p)], out
     assert (run_dir / 'bag' / 'metadata.yaml').exists(), out  # closed cleanly
 
 
@@ -239,7 +208,7 @@ def test_graph_fails_when_a_node_refuses_to_configure(tmp_path, short_scenario, 
     assert "height_controller refused to configure: parameter 'state_timeout_s'" in last, out
     assert 'died' not in out, out
     assert 'state_timeout_s' in (tmp_path / 'run' / 'height_controller.log').read_text()
-    assert not [n for n, p in _pids(out).items() if _alive(p)], out
+    assert not [n for n, p in pids_started(out).items() if alive(p)], out
 
 
 def test_composed_graph_flies_the_short_scenario(tmp_path, short_scenario, ros_env):
@@ -254,9 +223,9 @@ def test_composed_graph_flies_the_short_scenario(tmp_path, short_scenario, ros_e
     assert res.returncode == 0, out[-3000:] + ''.join(
         f'\n--- {f.name}:\n' + f.read_text()[-2000:]
         for f in (run_dir / 'composed.log', run_dir / 'recorder.log') if f.exists())
-    pids = _pids(out)
+    pids = pids_started(out)
     assert set(pids) == {'recorder', 'composed', 'scenario'}, pids
-    assert not [n for n, p in pids.items() if _alive(p)], out
+    assert not [n for n, p in pids.items() if alive(p)], out
     log = (run_dir / 'composed.log').read_text()
     for name in ('plant_sim', 'angle', 'height', 'position', 'executive', 'navigation', 'looping'):
         assert name in log, name

@@ -29,6 +29,24 @@ def alive(pid: int) -> bool:
         return False
 
 
+def graph_twin(scenario: Path, flight):
+    """The batch twin of a recorded graph flight, flown to the scenario's end: the same
+    timetable through MissionRunner (the graph's executive core), each request sent when the
+    graph's executive accepted it (experiments.bag_flight.align_to_graph), from the ground."""
+    from experiments.bag_flight import align_to_graph
+    from quad_msgs_tools.operator.scenario import load_scenario
+    from quad_navigation.core import batch_mission as bm
+    from quad_navigation.core.executive import Mode
+    from quad_plant.core.params import os4_params
+    sc = load_scenario(scenario)
+    tt, joy = bm.timetable_from_scenario(sc)
+    twin = bm.MissionRunner(os4_params(), align_to_graph(tt, flight.executive_transitions),
+                            joystick=joy, initial_position_m=(0.0, 0.0, 0.0),
+                            initial_mode=Mode.LANDED)
+    twin.run_until(sc.end_s)
+    return twin
+
+
 def short_mission_scenario(folder: Path) -> Path:
     """A short timetable: take-off, a goal, a 3-point planned mission, landing (~45 s sim)."""
     mission = folder / 'mission.yaml'
