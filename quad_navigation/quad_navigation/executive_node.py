@@ -81,7 +81,7 @@ from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
 from quad_msgs_tools import qos, topics
-from quad_msgs_tools.convert import parse_pose, pose_msg
+from quad_msgs_tools.convert import ns_to_stamp, parse_pose, pose_msg
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
 from quad_msgs_tools.node_utils import (ENVELOPE_PARAMS, envelope_from_params, Param,
                                        run_node)
@@ -180,6 +180,7 @@ class ExecutiveNode(ManagedNode):
 
     NODE_NAME = 'executive'
     PARAMS = _PARAMS
+    EXECUTOR_KIND = 'single'  # the supervisor acts when a node dies (lifecycle.ManagedNode)
 
     def configure(self) -> None:
         c = self.cfg
@@ -352,7 +353,15 @@ class ExecutiveNode(ManagedNode):
         self.supervisor.expect(self.ctl.enables(), label)
 
     def _publish_ref(self, ref) -> None:
-        self.pub_ref.publish(pose_msg(self.get_clock().now().to_msg(), topics.WORLD_FRAME, *ref))
+        # Stamped with the sim time of the newest state the decision was taken on (as the
+        # layers stamp their commands), never earlier than the node clock: the /clock stream
+        # can lag the odom stream by a tick or two, and a reference stamped on the lagging clock
+        # would sit in the bag before the very sample that triggered it.
+        now = self.get_clock().now()
+        state = self.ctl.state
+        stamp = now.to_msg() if state is None or state.t_s * 1e9 <= now.nanoseconds else \
+            ns_to_stamp(round(state.t_s * 1e9))
+        self.pub_ref.publish(pose_msg(stamp, topics.WORLD_FRAME, *ref))
         self.ref_pub_s = self.now_s()
 
     def _missing_layers(self) -> list[str]:
