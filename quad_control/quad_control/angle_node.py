@@ -69,6 +69,11 @@ LEVEL_FIRST_STATES = ('CONTROL_ACTIVATION', 'ABORTED')
 class AngleControllerNode(LayerNode):
     LAYER = 'angle'
     NODE_NAME = 'angle_controller'
+
+    def executor_kind(self) -> str:
+        """The hot standby acts when the primary dies: the wait-set executor, never the
+        EventsExecutor that a dead peer can stall (lifecycle.ManagedNode.EXECUTOR_KIND)."""
+        return 'single' if self.cfg.get('role') == 'standby' else ''
     EXTRA_PARAMS = [
         Param('max_attitude_ref_rad', 0.6, 'Refuse attitude references beyond this tilt',
               min=0.01, max=1.5),

@@ -192,8 +192,9 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
     ``executor_kind`` 'events' (the default) spins with rclpy's EventsExecutor: a callback costs
     ~30 us instead of ~190 us with the SingleThreadedExecutor, which matters for every node on
     the 500/100 Hz streams on two cores; 'single' takes the SingleThreadedExecutor (the
-    recorder needs it: the EventsExecutor cannot take raw subscriptions in rclpy 7.1.6).
-    ``QUAD_EXECUTOR`` in the environment overrides both.
+    recorder needs it: the EventsExecutor cannot take raw subscriptions in rclpy 7.1.6). A node
+    whose ``executor_kind()`` names one gets that one (the standby angle layer and the
+    executive: 'single'). ``QUAD_EXECUTOR`` in the environment overrides all of them.
     """
     from quad_msgs_tools.lifecycle import all_finalized, autostart_all, make_executor
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -203,7 +204,9 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
     try:
         node = make_node()
         autostart_all([node])
-        executor = make_executor(executor_kind)
+        # a node may name its own executor (the supervisors: see ManagedNode.executor_kind)
+        own = getattr(node, 'executor_kind', None)
+        executor = make_executor((own() if callable(own) else '') or executor_kind)
         executor.add_node(node)
         if spin is None:
             spin_until_stopped(executor, until=lambda: all_finalized([node]), node=node)
