@@ -46,6 +46,19 @@ def g(tmp_path_factory):
         print('fault graph stopped', notes)
 
 
+@pytest.fixture(autouse=True)
+def _restart_the_dead(g):
+    """After each test, every graph node that is not running is started again: a test that
+    fails half-way (before its own restart) must not leave the next tests without, e.g., the
+    primary angle layer (a take-off is then refused and every later test fails with it)."""
+    yield
+    if g.closed:                  # the last test stops the graph on purpose
+        return
+    for name, ok in g.alive().items():
+        if not ok:
+            g.restart(name)
+
+
 def _safe(g, t0, t1=math.inf):
     rows = g.window(t0, t1)
     assert rows, 'no odom in the window'

@@ -377,7 +377,8 @@ def test_navigation_node_plans_refuses_and_is_silent_when_disabled(node_logs, ro
             assert probe.spin_until(lambda: len(refusals()) >= 4, 20.0), refusals()
             r = refusals()
             assert any('NaN' in m for m in r) and any('max_points' in m for m in r) and \
-                any('frame_id' in m for m in r) and any('outside' in m for m in r), r
+                any('frame_id' in m for m in r) and \
+                any('x=20 is above the envelope maximum 10' in m for m in r), r
             assert states[-1].data == 'REFUSED' and not plans
             wp.publish(path([(2.0, 0.0), (2.0, 2.0)]))
             assert probe.spin_until(lambda: plans and states[-1].data == 'PLANNED', 20.0)
