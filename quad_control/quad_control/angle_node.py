@@ -122,14 +122,17 @@ class AngleControllerNode(LayerNode):
         self.frames = 0
         self.pub_motor = self.pub(JointState, topics.MOTOR_CMD, qos.SENSOR_PUB)
         self.pub_role = self.pub(String, f'{self.get_name()}/role', qos.LATCHED)
+        if self.cfg['role'] == 'standby':
+            # only the standby watches the other instance's commands (the primary would take
+            # its own 500 Hz stream back for nothing: one callback per frame on the hot path).
+            # Created before the imu subscription: the SingleThreadedExecutor serves ready
+            # subscriptions in creation order, so the primary's last command is taken before
+            # the imu frame whose takeover check would miss it.
+            self.sub(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.SUPERVISION)
         self.sub(Imu, topics.IMU, self._on_imu, qos.SENSOR)
         self.guarded_sub(QuaternionStamped, topics.ATTITUDE_CMD, self._on_attitude,
                          qos.COMMAND)
         self.guarded_sub(WrenchStamped, topics.THRUST_CMD, self._on_thrust, qos.COMMAND)
-        if self.cfg['role'] == 'standby':
-            # only the standby watches the other instance's commands (the primary would take
-            # its own 500 Hz stream back for nothing: one callback per frame on the hot path)
-            self.sub(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.SUPERVISION)
         self.level_first = False
         self.loop_level_first = False
         self.mode_level_first = False

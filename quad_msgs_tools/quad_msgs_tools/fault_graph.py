@@ -207,6 +207,21 @@ class FaultGraph:
             os.kill(p.pid, signal.SIGCONT)
         return t
 
+    def freeze_until(self, name: str, done: Callable[[], bool],
+                     timeout_s: float) -> tuple[float, float]:
+        """SIGSTOP node ``name`` until ``done()`` (the probe spins meanwhile; at most
+        ``timeout_s`` of wall time), then SIGCONT; (sim, wall) time of the stop. A freeze that
+        must outlast a response defined in sim time ends on that response, not on a wall-clock
+        guess a loaded machine can make too short."""
+        p = self.process(name)
+        t = (self.sim_s, time.monotonic())
+        os.kill(p.pid, signal.SIGSTOP)
+        try:
+            self.spin_until(done, timeout_s)
+        finally:
+            os.kill(p.pid, signal.SIGCONT)
+        return t
+
     def restart(self, name: str, timeout_s: float = 120.0) -> tuple[float, float]:
         """Start node ``name`` again (same command line, autostart: it configures and activates
         itself) and wait until its lifecycle is active; (sim, wall) time it was active."""

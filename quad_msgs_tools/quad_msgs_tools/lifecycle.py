@@ -88,11 +88,11 @@ class ManagedNode(LifecycleNode):
     #: no subscription message for this long (wall) while the node is active, the process
     #: switches to the SingleThreadedExecutor (node_utils.spin_until_stopped); None: no watch
     INPUT_WATCHDOG_S: float | None = None
-    #: the executor of the node's process ('' = the default, rclpy's EventsExecutor). The nodes
-    #: whose job starts when another node dies take 'single' (the wait-set executor): in the
-    #: fault tests, a SIGKILLed peer made the EventsExecutor of its subscribers (rclpy 7.1.6,
-    #: FastDDS) deliver nothing for good; the watchdog above moves them on after 2 s, which a
-    #: hot standby cannot afford (it took command after 2.9 s instead of 30 ms once).
+    #: the executor of the node's process ('' = the default, rclpy's EventsExecutor). The hot
+    #: standby takes 'single' (the wait-set executor): in the fault tests, a SIGKILLed peer made
+    #: the EventsExecutor of its subscribers (rclpy 7.1.6, FastDDS) deliver nothing for good;
+    #: the watchdog above moves them on after 2 s, which a hot standby cannot afford (it took
+    #: command after 2.9 s instead of 30 ms once).
     EXECUTOR_KIND = ''
 
     def executor_kind(self) -> str:

@@ -193,8 +193,7 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
     ~30 us instead of ~190 us with the SingleThreadedExecutor, which matters for every node on
     the 500/100 Hz streams on two cores; 'single' takes the SingleThreadedExecutor (the
     recorder needs it: the EventsExecutor cannot take raw subscriptions in rclpy 7.1.6). A node
-    whose ``executor_kind()`` names one gets that one (the standby angle layer and the
-    executive: 'single'). ``QUAD_EXECUTOR`` in the environment overrides all of them.
+    whose ``executor_kind()`` names one gets that one (the standby angle layer: 'single'). ``QUAD_EXECUTOR`` in the environment overrides all of them.
     """
     from quad_msgs_tools.lifecycle import all_finalized, autostart_all, make_executor
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -204,7 +203,7 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
     try:
         node = make_node()
         autostart_all([node])
-        # a node may name its own executor (the supervisors: see ManagedNode.executor_kind)
+        # a node may name its own executor (the hot standby: see ManagedNode.executor_kind)
         own = getattr(node, 'executor_kind', None)
         executor = make_executor((own() if callable(own) else '') or executor_kind)
         executor.add_node(node)

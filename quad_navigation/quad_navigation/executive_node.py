@@ -180,7 +180,6 @@ class ExecutiveNode(ManagedNode):
 
     NODE_NAME = 'executive'
     PARAMS = _PARAMS
-    EXECUTOR_KIND = 'single'  # the supervisor acts when a node dies (lifecycle.ManagedNode)
 
     def configure(self) -> None:
         c = self.cfg

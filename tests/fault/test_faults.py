@@ -471,7 +471,12 @@ def test_foreign_enable_and_attitude_publishers_are_reported_and_ignored(g):
 
 # --------------------------------------------------------- the height layer frozen; the end
 def test_height_layer_frozen_lands_safely(g):
-    t_sim, t_wall = g.freeze('height_controller', 1.0)
+    # frozen until the executive has confirmed the loss (0.5 s of sim time after detecting
+    # it): a fixed 1 s wall freeze ended before that on a loaded machine (sim slower than real
+    # time), the stream resumed, and the executive rightly went back to HOLD
+    t0 = time.monotonic()
+    t_sim, t_wall = g.freeze_until('height_controller', lambda: any(
+        d.values.get('confirmed') for d in g.losses('height', t0)), 60.0)
     lat, _ = _latency(g, 'height', t_sim, t_wall)
     assert lat <= DETECT_SIM_S, f'detected after {lat * 1e3:.0f} ms of sim time'
     _wait_mode(g, 'LANDED', t_wall, 120.0)
