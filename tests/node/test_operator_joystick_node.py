@@ -86,8 +86,11 @@ def test_profile_plays_on_sim_time_and_ends_neutral(tmp_path, node_logs, ros_env
     lo = max(t[i1 - 1] - 1.0, t[i2 - 1] - 2.0, t[i3 - 1] - 3.0)
     hi = min(t[i1] - 1.0, t[i2] - 2.0, t[i3] - 3.0)
     assert lo < hi + 1e-9, (t[i1 - 1], t[i1], t[i2 - 1], t[i2], t[i3 - 1], t[i3])
-    assert t[i2] - t[i1] == pytest.approx(1.0, abs=0.15)
-    assert t[i3] - t[i2] == pytest.approx(1.0, abs=0.15)
+    # ... and pins t0: the window is no wider than the shortest gap around a change. (Not the
+    # change-to-change spacing: a CI run saw 0.72 s between the first two, one change having
+    # shown only on a message 0.28 s of sim time late, ticks skipped at 4x while the machine
+    # was busy, and the schedule still exact.)
+    assert hi - lo < 0.25, (lo, hi)
     # after the end: neutral, never the last deflection
     assert all(a == (0.0,) * 4 and b == (0,) * 4 for a, b in zip(axes[i3:], buttons[i3:]))
     # stamps are sim time, in steps of the 50 Hz rate
