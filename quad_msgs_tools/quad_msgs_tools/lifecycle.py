@@ -36,7 +36,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy
 
-from quad_msgs_tools.diagnostics import DiagnosticsReporter, ERROR, OK
+from quad_msgs_tools.diagnostics import DiagnosticsReporter, ERROR, OK, WARN
 from quad_msgs_tools.node_utils import ConfigError, declare_parameters, Param
 
 SUCCESS = TransitionCallbackReturn.SUCCESS
@@ -110,6 +110,12 @@ class ManagedNode(LifecycleNode):
         self._entities: list[tuple[str, Any]] = []
         self._param_error: ConfigError | None = None
         self.cfg: dict[str, Any] = {}
+        # a change_state request by id that is no transition of the current state (a second
+        # graph runner on the same domain asked an active node to configure) raises out of
+        # rclpy 7.1.6's service callback and ended the process: refused instead, and said
+        srv = getattr(self, '_service_change_state', None)
+        if srv is not None:
+            srv.callback = self._refusing_invalid_transitions(srv.callback)
         try:
             self.autostart = bool(self.declare_parameter(
                 AUTOSTART.name, AUTOSTART.default,
@@ -122,6 +128,22 @@ class ManagedNode(LifecycleNode):
                 self.cfg = declare_parameters(self, self.params_spec())
             except ConfigError as exc:
                 self._param_error = exc
+
+    def _refusing_invalid_transitions(self, inner: Callable) -> Callable:
+        def change_state(req, resp):
+            try:
+                return inner(req, resp)
+            except Exception as exc:  # noqa: BLE001 - any refusal keeps the node as it is
+                state = self._state_machine.current_state[1]
+                t = req.transition
+                why = (f'change_state refused: transition {t.id}'
+                       f'{" " + repr(t.label) if t.label else ""} is not one of state {state} '
+                       f'({str(exc).split(",")[0]})')
+                self.get_logger().warning(why)
+                self.diag.report(WARN, why, name=DIAG_NAME, state=state)
+                resp.success = False
+                return resp
+        return change_state
 
     # --- what subclasses provide -----------------------------------------------------------
     @classmethod

@@ -162,18 +162,22 @@ class RosProbe:
         return self.spin_until(lambda: publisher.get_subscription_count() >= count, timeout_sec)
 
 
-def lifecycle_transition(probe: 'RosProbe', node: str, label: str,
+def lifecycle_transition(probe: 'RosProbe', node: str, label: str | int,
                          timeout_sec: float = 60.0) -> bool | None:
     """Ask managed ``node`` (a full name, e.g. '/quad/plant_sim') for a transition by label
-    ('configure', 'activate', 'deactivate', 'cleanup', 'shutdown'); its success, or None when
-    the service or the answer did not come within ``timeout_sec``."""
+    ('configure', 'activate', 'deactivate', 'cleanup', 'shutdown') or by id (an int, as the
+    graph's lifecycle manager asks: lifecycle_msgs/Transition); its success, or None when the
+    service or the answer did not come within ``timeout_sec``."""
     from lifecycle_msgs.srv import ChangeState
     cli = probe.node.create_client(ChangeState, f'{node}/change_state')
     try:
         if not probe.spin_until(cli.service_is_ready, timeout_sec):
             return None
         req = ChangeState.Request()
-        req.transition.label = label
+        if isinstance(label, int):
+            req.transition.id = label
+        else:
+            req.transition.label = label
         fut = cli.call_async(req)
         if not probe.spin_until(fut.done, timeout_sec):
             return None

@@ -8,6 +8,7 @@ import signal
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import QuaternionStamped, WrenchStamped
+from lifecycle_msgs.msg import Transition
 from nav_msgs.msg import Odometry
 import pytest
 from sensor_msgs.msg import JointState
@@ -167,6 +168,22 @@ def test_configure_activate_deactivate_and_shutdown(managed_graph):
         fut = cli.call_async(Trigger.Request())
         assert probe.spin_until(fut.done, 30.0)
         assert 'not active' not in fut.result().message
+        # a transition the state does not have, asked by id as a lifecycle manager asks (a
+        # second graph runner on the same domain configuring an active graph): refused, said on
+        # /diagnostics, and the node stays active and alive (rclpy 7.1.6 alone raised out of
+        # its service callback and ended the process)
+        diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+        for name in NODES:
+            assert lifecycle_transition(probe, f'/quad/{name}',
+                                        Transition.TRANSITION_CONFIGURE) is False, name
+        for name in NODES:
+            assert lifecycle_state(probe, f'/quad/{name}') == 'active', procs[name].output()
+            assert procs[name].alive(), procs[name].output()[-3000:]
+            assert probe.spin_until(lambda n=name: any(
+                'change_state refused: transition 1' in st.message and 'active' in st.message
+                for st in _statuses(diags, n, 'lifecycle')), 10.0), name
+        assert probe.spin_until(lambda: _count_while(probe, odom, 0.5) > 0, 30.0)
+        assert probe.spin_until(lambda: _count_while(probe, motor, 0.5) > 0, 30.0)
         # shutdown: every process ends by itself with exit code 0
         for name in reversed(list(NODES)):
             assert lifecycle_transition(probe, f'/quad/{name}', 'shutdown') is True, name
