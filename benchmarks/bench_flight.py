@@ -94,6 +94,9 @@ def one_run(run_dir: Path, env: dict, window_s: float, composed: bool) -> dict:
     logs = ''.join(p.read_text() for p in run_dir.glob('*.log'))
     out['standby_takeovers'] = logs.count('the standby takes command')
     out['summary'] = next((ln.strip() for ln in reversed(lines) if ln.startswith('summary:')), '')
+    if proc.returncode != 0:       # say why: the run's folder goes with the temporary one
+        out['why'] = [ln.strip() for ln in lines if 'ERROR' in ln][-3:] or \
+            [ln.strip() for ln in lines[-5:]]
     return out
 
 

@@ -49,7 +49,6 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import QuaternionStamped, WrenchStamped
-from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 
@@ -125,11 +124,16 @@ class AngleControllerNode(LayerNode):
         if self.cfg['role'] == 'standby':
             # only the standby watches the other instance's commands (the primary would take
             # its own 500 Hz stream back for nothing: one callback per frame on the hot path).
-            # Created before the imu subscription: the SingleThreadedExecutor serves ready
-            # subscriptions in creation order, so the primary's last command is taken before
-            # the imu frame whose takeover check would miss it.
-            self.sub(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.SUPERVISION)
-        self.sub(Imu, topics.IMU, self._on_imu, qos.SENSOR)
+            # Its two 500 Hz streams are polled by a thread of its own (ManagedNode.polled_sub,
+            # every POLL_PERIOD_S of wall time): on its wait-set executor one wake per message
+            # cost it half a core (bench_flight), and the thread keeps taking over even if the
+            # executor stalls. motor_cmd first: the primary's last command is taken before the
+            # imu frame whose takeover check would miss it; after each poll the takeover check
+            # runs on wall time too (after_poll).
+            self.polled_sub(JointState, topics.MOTOR_CMD, self._on_motor_cmd, qos.SUPERVISION)
+            self.polled_sub(Imu, topics.IMU, self._on_imu, qos.SENSOR)
+        else:
+            self.sub(Imu, topics.IMU, self._on_imu, qos.SENSOR)
         self.guarded_sub(QuaternionStamped, topics.ATTITUDE_CMD, self._on_attitude,
                          qos.COMMAND)
         self.guarded_sub(WrenchStamped, topics.THRUST_CMD, self._on_thrust, qos.COMMAND)
@@ -138,9 +142,6 @@ class AngleControllerNode(LayerNode):
         self.mode_level_first = False
         self.sub(String, topics.state_topic('looping'), self._on_looping, qos.LATCHED)
         self.sub(String, topics.MODE, self._on_mode, qos.LATCHED)
-        if self.cfg['role'] == 'standby':
-            self.timer(0.01, self._takeover_check,
-                       clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.timer(0.02, self._watchdog)
         self.timer(1.0, self._health)
 
@@ -215,6 +216,13 @@ class AngleControllerNode(LayerNode):
                              name='standby', takeovers=self.takeovers)
             self.get_logger().info(f'{sender} commands again: back to standby',
                                    throttle_duration_sec=1.0)
+
+    def after_poll(self) -> None:
+        # the standby's poll thread, every POLL_PERIOD_S of wall time: the wall rule of the
+        # takeover must not wait for an imu frame (a lockstepped plant behind a dead primary
+        # crawls one frame per lockstep timeout)
+        if self.cfg['role'] == 'standby':
+            self._takeover_check()
 
     def _takeover_check(self, now_sim: float | None = None) -> None:
         """Standby: take command when no other instance commands (sim or wall rule)."""

@@ -27,6 +27,7 @@ the graph runner starts its nodes with ``autostart:=false`` and drives them
 from __future__ import annotations
 
 import os
+import threading
 import time
 import traceback
 from typing import Any, Callable, Sequence
@@ -108,6 +109,14 @@ class ManagedNode(LifecycleNode):
         self.configure_error = ''
         self.configure_s = 0.0
         self._entities: list[tuple[str, Any]] = []
+        # every callback of this node (subscriptions, timers, services made through sub, timer,
+        # service; the poll thread's) runs holding this lock: one callback at a time, as on a
+        # single-threaded executor
+        self.cb_lock = threading.RLock()
+        self._reader = None                       # the unspun node of the polled subscriptions
+        self._polled: list[tuple[Any, Callable]] = []
+        self._poll_thread: threading.Thread | None = None
+        self._poll_stop = threading.Event()
         self._param_error: ConfigError | None = None
         self.cfg: dict[str, Any] = {}
         # a change_state request by id that is no transition of the current state (a second
@@ -196,10 +205,91 @@ class ManagedNode(LifecycleNode):
         def cb(msg, _cb=callback):
             self.last_input_wall = time.monotonic()
             if self.active or latched:
-                _cb(msg)
+                with self.cb_lock:
+                    _cb(msg)
         s = self.create_subscription(msg_type, topic, cb, qos_profile, **kwargs)
         self._entities.append(('sub', s))
         return s
+
+    #: wall period of the poll thread of the polled subscriptions [s]
+    POLL_PERIOD_S = 0.002
+
+    def polled_sub(self, msg_type, topic: str, callback: Callable, qos_profile):
+        """A subscription no executor serves: a thread of this node takes its messages.
+
+        It lives on a second node of this process (``<name>_reader``) that is never spun, as
+        the recorder's readers do; a thread takes every queued message of every polled
+        subscription each ``POLL_PERIOD_S`` of wall time (:meth:`poll_inputs`), then calls
+        :meth:`after_poll`. The SingleThreadedExecutor rebuilds its wait set in Python on every
+        wake (~300 us for a lifecycle node with its services and QoS event handlers, py-spy):
+        for a node on it fed by 500 Hz streams (the hot standby) that was half a core; a take is
+        ~10 us. The thread needs no executor, so a stalled one cannot stop it either. The topic
+        is resolved (remappings applied) on this node. Callbacks run holding ``cb_lock``, only
+        while the node is active, in the order the subscriptions were made, every queued
+        message of one before the next.
+        """
+        if self._reader is None:
+            import rclpy  # noqa: PLC0415
+            self._reader = rclpy.create_node(
+                f'{self.get_name()}_reader', namespace=self.get_namespace(),
+                context=self.context, use_global_arguments=False,
+                start_parameter_services=False, enable_rosout=False)
+        s = self._reader.create_subscription(msg_type, self.resolve_topic_name(topic),
+                                             _never_called, qos_profile)
+        with self.cb_lock:
+            self._polled.append((s, callback))
+        self._entities.append(('polled', s))
+        if self._poll_thread is None:
+            self._poll_thread = threading.Thread(target=self._poll_loop, daemon=True,
+                                                 name=f'{self.get_name()}_poll')
+            self._poll_thread.start()
+        return s
+
+    def after_poll(self) -> None:
+        """Hook: called by the poll thread after each poll (holding ``cb_lock``)."""
+
+    def _poll_loop(self) -> None:
+        while not self._poll_stop.wait(self.POLL_PERIOD_S):
+            try:
+                with self.cb_lock:
+                    if self._poll_stop.is_set():
+                        break
+                    self.poll_inputs()
+                    if self.active:
+                        self.after_poll()
+            except Exception:  # noqa: BLE001 - the poll must go on; the process says why
+                if self._poll_stop.is_set():
+                    break
+                self.get_logger().error('poll of the polled subscriptions failed:\n'
+                                        + traceback.format_exc(), throttle_duration_sec=5.0)
+
+    def poll_inputs(self, limit: int = 2000) -> int:
+        """Take every queued message of the polled subscriptions (at most ``limit``) and run
+        their callbacks (only while active; the messages are taken anyway); the number taken."""
+        n = 0
+        for s, callback in list(self._polled):
+            while n < limit:
+                with s.handle:
+                    taken = s.handle.take_message(s.msg_type, False)
+                if taken is None:
+                    break
+                n += 1
+                self.last_input_wall = time.monotonic()
+                if self.active:
+                    callback(taken[0])
+        return n
+
+    def destroy_node(self):
+        self._poll_stop.set()
+        if self._poll_thread is not None and self._poll_thread is not threading.current_thread():
+            self._poll_thread.join(timeout=2.0)
+        if self._reader is not None:
+            reader, self._reader, self._polled = self._reader, None, []
+            try:
+                reader.destroy_node()
+            except Exception:  # noqa: BLE001 - best effort on the way out
+                pass
+        return super().destroy_node()
 
     def pub(self, msg_type, topic: str, qos_profile, **kwargs):
         """A lifecycle publisher: it publishes only while the node is active."""
@@ -211,7 +301,8 @@ class ManagedNode(LifecycleNode):
         """A timer whose callback runs only while the node is active."""
         def cb(_cb=callback):
             if self.active:
-                _cb()
+                with self.cb_lock:
+                    _cb()
         t = self.create_timer(period_s, cb, **kwargs)
         self._entities.append(('timer', t))
         return t
@@ -220,9 +311,10 @@ class ManagedNode(LifecycleNode):
         """A service; while inactive ``inactive(request, response)`` answers (default: the
         callback runs anyway)."""
         def cb(req, res, _cb=callback):
-            if not self.active and inactive is not None:
-                return inactive(req, res)
-            return _cb(req, res)
+            with self.cb_lock:
+                if not self.active and inactive is not None:
+                    return inactive(req, res)
+                return _cb(req, res)
         s = self.create_service(srv_type, name, cb)
         self._entities.append(('srv', s))
         return s
@@ -234,10 +326,17 @@ class ManagedNode(LifecycleNode):
         return c
 
     def _destroy_entities(self) -> None:
+        with self.cb_lock:            # never under the poll thread's take
+            self._destroy_entities_locked()
+
+    def _destroy_entities_locked(self) -> None:
         for kind, e in reversed(self._entities):
             try:
                 if kind == 'sub':
                     self.destroy_subscription(e)
+                elif kind == 'polled':
+                    self._polled = [(s, c) for s, c in self._polled if s is not e]
+                    self._reader.destroy_subscription(e)
                 elif kind == 'pub':
                     self.destroy_lifecycle_publisher(e)
                 elif kind == 'timer':
@@ -431,3 +530,7 @@ def all_finalized(nodes: Sequence[Any]) -> bool:
     """True when every managed node in ``nodes`` has been shut down (its process may end)."""
     managed = [n for n in nodes if isinstance(n, ManagedNode)]
     return bool(managed) and all(n.finalized for n in managed)
+
+
+def _never_called(_msg) -> None:
+    """The polled subscriptions' callback: their node is never spun (ManagedNode.poll_inputs)."""
