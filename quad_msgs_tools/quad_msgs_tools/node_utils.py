@@ -193,7 +193,8 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
     ~30 us instead of ~190 us with the SingleThreadedExecutor, which matters for every node on
     the 500/100 Hz streams on two cores; 'single' takes the SingleThreadedExecutor (the
     recorder needs it: the EventsExecutor cannot take raw subscriptions in rclpy 7.1.6). A node
-    whose ``executor_kind()`` names one gets that one (the standby angle layer: 'single'). ``QUAD_EXECUTOR`` in the environment overrides all of them.
+    whose ``executor_kind()`` names one gets that one (the standby angle layer: 'single').
+    ``QUAD_EXECUTOR`` in the environment overrides all of them.
     """
     from quad_msgs_tools.lifecycle import all_finalized, autostart_all, make_executor
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
