@@ -365,7 +365,16 @@ class ScenarioNode(Node):
 
 
 class GraphWait:
-    """Waits (bounded, wall clock) until every named managed node reports ``active``."""
+    """Waits (bounded, wall clock) until every named managed node reports ``active``.
+
+    A get_state asked and not answered within ``ANSWER_TIMEOUT_S`` is abandoned and asked again:
+    a response can be lost (FastDDS 'failed to send response (timeout)' while the client's reply
+    reader was not matched yet; seen in a clean-clone CI run, the scenario then waited 300 s on
+    a plant that had been active all along).
+    """
+
+    #: a get_state answer not back within this (wall) is given up and asked again [s]
+    ANSWER_TIMEOUT_S = 2.0
 
     def __init__(self, node, names: list[str], timeout_s: float) -> None:
         from lifecycle_msgs.srv import GetState
@@ -385,11 +394,17 @@ class GraphWait:
     def poll(self) -> tuple[bool, str]:
         """Advance the wait; (False, reason) when it timed out."""
         now = time.monotonic()
-        for n, fut in list(self._pending.items()):
+        for n, (asked, fut) in list(self._pending.items()):
             if fut.done():
                 del self._pending[n]
                 if fut.exception() is None and fut.result() is not None:
                     self.states[n] = fut.result().current_state.label
+            elif now - asked > self.ANSWER_TIMEOUT_S:
+                del self._pending[n]             # lost: the next poll asks again
+                try:
+                    self._clients[n].remove_pending_request(fut)
+                except Exception:  # noqa: BLE001 - only bookkeeping of a lost answer
+                    pass
         if all(s == 'active' for s in self.states.values()):
             self.done = True
             self._node.get_logger().info('graph active: every node it needs is active')
@@ -407,7 +422,7 @@ class GraphWait:
             self._next_poll = now + 0.5
             for n, cli in self._clients.items():
                 if n not in self._pending and cli.service_is_ready():
-                    self._pending[n] = cli.call_async(self._req())
+                    self._pending[n] = (now, cli.call_async(self._req()))
         if now >= self._next_say:
             self._next_say = now + 5.0
             active = sum(1 for s in self.states.values() if s == 'active')

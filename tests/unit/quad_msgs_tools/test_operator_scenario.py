@@ -129,3 +129,77 @@ def test_mission_file_and_profile_file_resolve_next_to_the_scenario(tmp_path):
     (tmp_path / 's.yaml').write_text('entries:\n  - {t: 0, request: mission, file: m.csv}\n')
     with pytest.raises(InputError, match=r'm.csv: point 3 \(line 3\): z=-2 is below'):
         load_scenario(tmp_path / 's.yaml')
+
+
+class _Future:
+    def __init__(self, label=None):
+        self._label = label
+
+    def done(self):
+        return self._label is not None
+
+    def exception(self):
+        return None
+
+    def result(self):
+        from types import SimpleNamespace
+        return SimpleNamespace(current_state=SimpleNamespace(label=self._label))
+
+
+class _Client:
+    """get_state of a node: its first answer is lost (never comes), the second says 'active'."""
+
+    def __init__(self):
+        self.asked, self.removed = 0, []
+
+    def service_is_ready(self):
+        return True
+
+    def call_async(self, _req):
+        self.asked += 1
+        return _Future(None if self.asked == 1 else 'active')
+
+    def remove_pending_request(self, fut):
+        self.removed.append(fut)
+
+
+class _Node:
+    def __init__(self):
+        from types import SimpleNamespace
+        self.clients = {}
+        self.logger = SimpleNamespace(info=lambda *_a, **_k: None)
+
+    def create_client(self, _type, name):
+        self.clients[name] = _Client()
+        return self.clients[name]
+
+    def destroy_client(self, _cli):
+        pass
+
+    def get_logger(self):
+        return self.logger
+
+
+def test_graph_wait_asks_again_when_an_answer_is_lost(monkeypatch):
+    """A lost get_state response (FastDDS 'failed to send response (timeout)', seen in CI) is
+    given up after ANSWER_TIMEOUT_S and asked again; before, the scenario waited out its 300 s
+    on a node that had been active all along."""
+    import quad_msgs_tools.operator.scenario_node as sn
+    clock = {'t': 100.0}
+    monkeypatch.setattr(sn.time, 'monotonic', lambda: clock['t'])
+    node = _Node()
+    wait = sn.GraphWait(node, ['plant_sim'], timeout_s=300.0)
+    cli = node.clients['plant_sim/get_state']
+    ok, _ = wait.poll()
+    assert ok and not wait.done and cli.asked == 1
+    for _ in range(3):                 # 1.5 s: the answer may still come, not asked again
+        clock['t'] += 0.5
+        assert wait.poll()[0] and cli.asked == 1 and not wait.done
+    clock['t'] += 1.0                  # 2.5 s: given up ...
+    wait.poll()
+    assert len(cli.removed) == 1
+    clock['t'] += 0.5                  # ... and asked again at the next poll
+    wait.poll()
+    assert cli.asked == 2
+    ok, _ = wait.poll()
+    assert ok and wait.done and wait.states == {'plant_sim': 'active'}
