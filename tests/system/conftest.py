@@ -15,7 +15,7 @@ import subprocess
 
 import pytest
 
-from tests_common import REPO, short_mission_scenario
+from tests_common import REPO, run_script, short_mission_scenario
 
 PACKAGES = ('quad_plant', 'quad_control', 'quad_navigation', 'quad_msgs_tools')
 
@@ -64,10 +64,10 @@ def first_run_flight(tmp_path_factory) -> Flight:
     env = env_for_copy(copy, dict(os.environ), tmp)
     scenario = short_mission_scenario(tmp)
     run_dir = tmp / 'run'
-    res = subprocess.run(['bash', str(copy / 'ros2_ws' / 'scripts' / 'fly.sh'), '--scenario',
+    res = run_script(['bash', str(copy / 'ros2_ws' / 'scripts' / 'fly.sh'), '--scenario',
                           str(scenario), '--run-dir', str(run_dir),
                           '--set', 'plant_sim.real_time_factor=3.0',
                           '--set', 'plant_sim.lockstep_timeout_s=1.0'],
-                         capture_output=True, text=True, env=env, timeout=900, cwd=copy)
+                         env=env, timeout=900, cwd=copy)
     return Flight(tmp, copy, scenario, run_dir, res.returncode, res.stdout,
                   res.stdout + res.stderr)

@@ -18,12 +18,11 @@ recorded to a bag) serves three requirements:
   diagonal leg: 0.05 s of timing at 2.4 m/s); after the open-loop flip, the most
   timing-sensitive part, RMS <= 0.1 m (measured 0.05 m).
 """
-import subprocess
 
 import numpy as np
 import pytest
 
-from tests_common import alive, graph_twin, pids_started, REPO
+from tests_common import alive, graph_twin, pids_started, REPO, run_script
 
 SCENARIO = REPO / 'ros2_ws' / 'scenarios' / 'table1_timetable.yaml'
 T_OFFSET_S = 20.0      # the scenario's time_offset_s: Table 1's t = 0
@@ -34,9 +33,9 @@ LEGS_AND_FLIP = ['GOAL'] * 4 + ['FLIP']
 def graph_flight(tmp_path_factory):
     import os
     run_dir = tmp_path_factory.mktemp('table1') / 'run'
-    res = subprocess.run(['bash', str(REPO / 'ros2_ws' / 'scripts' / 'fly.sh'), '--scenario',
+    res = run_script(['bash', str(REPO / 'ros2_ws' / 'scripts' / 'fly.sh'), '--scenario',
                           str(SCENARIO), '--run-dir', str(run_dir)],
-                         capture_output=True, text=True, env=dict(os.environ), timeout=1800)
+                         env=dict(os.environ), timeout=1800)
     out = res.stdout + res.stderr
     assert res.returncode == 0, out[-5000:]
     assert not [n for n, p in pids_started(out).items() if alive(p)], out

@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 import yaml
 
-from tests_common import alive, graph_twin, pids_started
+from tests_common import (alive, graph_twin, pids_started, run_script, start_script,
+                          stop_script)
 
 REPO = Path(__file__).resolve().parents[2]
 FLY = REPO / 'ros2_ws' / 'scripts' / 'fly.sh'
@@ -166,7 +167,7 @@ def _plant_stream_counts(bag: Path) -> dict:
 def test_graph_stops_everything_on_ctrl_c(tmp_path, short_scenario, ros_env):
     graph = _short_graph(tmp_path, short_scenario, rtf=1.0)
     run_dir = tmp_path / 'run'
-    proc = subprocess.Popen(
+    proc = start_script(
         ['bash', str(REPO / 'ros2_ws' / 'scripts' / 'run_graph.sh'), '--graph', str(graph),
          '--run-dir', str(run_dir)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         text=True, env=ros_env)
@@ -183,12 +184,14 @@ def test_graph_stops_everything_on_ctrl_c(tmp_path, short_scenario, ros_env):
         deadline = time.monotonic() + 240
         while time.monotonic() < deadline and not flying() and proc.poll() is None:
             time.sleep(0.2)
-        assert flying(), 'no take-off within 240 s'
+        assert flying(), 'no take-off within 240 s; scenario: ' + (
+            (run_dir / 'scenario.log').read_text()[-2000:]
+            if (run_dir / 'scenario.log').exists() else '(no log)')
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=90)
     finally:
-        if proc.poll() is None:
-            proc.kill()
+        if proc.poll() is None:        # failed before the runner ended: stop all it started
+            stop_script(proc)
     assert proc.returncode == 130, out
     pids = pids_started(out)
     assert len(pids) >= 8, out
@@ -198,10 +201,10 @@ def test_graph_stops_everything_on_ctrl_c(tmp_path, short_scenario, ros_env):
 
 def test_graph_fails_when_a_node_refuses_to_configure(tmp_path, short_scenario, ros_env):
     graph = _short_graph(tmp_path, short_scenario)
-    res = subprocess.run(
+    res = run_script(
         ['bash', str(REPO / 'ros2_ws' / 'scripts' / 'run_graph.sh'), '--graph', str(graph),
          '--run-dir', str(tmp_path / 'run'), '--set', 'height_controller.state_timeout_s=-1.0'],
-        capture_output=True, text=True, env=ros_env, timeout=300)
+        env=ros_env, timeout=300)
     out = res.stdout + res.stderr
     assert res.returncode == 1, out
     last = [ln for ln in out.splitlines() if 'ERROR' in ln][-1]
@@ -215,10 +218,10 @@ def test_composed_graph_flies_the_short_scenario(tmp_path, short_scenario, ros_e
     """All flight nodes in one process on one executor; recorder and scenario stay separate."""
     graph = _short_graph(tmp_path, short_scenario)
     run_dir = tmp_path / 'run'
-    res = subprocess.run(
+    res = run_script(
         ['bash', str(REPO / 'ros2_ws' / 'scripts' / 'run_graph.sh'), '--graph', str(graph),
          '--run-dir', str(run_dir), '--composed'],
-        capture_output=True, text=True, env=ros_env, timeout=600)
+        env=ros_env, timeout=600)
     out = res.stdout + res.stderr
     assert res.returncode == 0, out[-3000:] + ''.join(
         f'\n--- {f.name}:\n' + f.read_text()[-2000:]

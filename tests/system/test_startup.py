@@ -11,12 +11,11 @@ checks and its honest reports.
 import json
 import os
 from pathlib import Path
-import subprocess
 
 import pytest
 import yaml
 
-from tests_common import alive, pids_started, REPO, short_mission_scenario
+from tests_common import alive, pids_started, REPO, run_script, short_mission_scenario
 
 FLY = REPO / 'ros2_ws' / 'scripts' / 'fly.sh'
 RUN_GRAPH = REPO / 'ros2_ws' / 'scripts' / 'run_graph.sh'
@@ -61,10 +60,10 @@ def test_fly_with_both_cores_busy_and_a_third_vehicle(tmp_path, ros_env, cpu_bur
     file to every node, which all derive their design from it and agree with the plant."""
     scenario = short_mission_scenario(tmp_path)
     run_dir = tmp_path / 'run'
-    res = subprocess.run(['bash', str(FLY), '--scenario', str(scenario), '--run-dir',
+    res = run_script(['bash', str(FLY), '--scenario', str(scenario), '--run-dir',
                           str(run_dir), '--set', 'plant_sim.real_time_factor=3.0',
                           '--vehicle', 'os4_thesis'],
-                         capture_output=True, text=True, env=ros_env, timeout=900)
+                         env=ros_env, timeout=900)
     out = res.stdout + res.stderr
     assert res.returncode == 0, out[-5000:]
     _check_flight(run_dir, out)
@@ -95,9 +94,9 @@ def test_a_node_hanging_in_configure_is_named_and_everything_stops(tmp_path, ros
     env = dict(ros_env)
     env['PYTHONPATH'] = os.pathsep.join(filter(None, [str(helpers),
                                                       env.get('PYTHONPATH', '')]))
-    res = subprocess.run(['bash', str(RUN_GRAPH), '--graph', str(gfile), '--run-dir',
+    res = run_script(['bash', str(RUN_GRAPH), '--graph', str(gfile), '--run-dir',
                           str(tmp_path / 'run'), '--startup-timeout', '12'],
-                         capture_output=True, text=True, env=env, timeout=300)
+                         env=env, timeout=300)
     out = res.stdout + res.stderr
     assert res.returncode == 1, out
     last = [ln for ln in out.splitlines() if 'ERROR' in ln][-1]
@@ -111,9 +110,9 @@ def test_a_node_hanging_in_configure_is_named_and_everything_stops(tmp_path, ros
 
 def test_bad_scenario_path_is_refused_before_anything_starts(tmp_path, ros_env):
     run_dir = tmp_path / 'run'
-    res = subprocess.run(['bash', str(FLY), '--scenario', str(tmp_path / 'nope.yaml'),
+    res = run_script(['bash', str(FLY), '--scenario', str(tmp_path / 'nope.yaml'),
                           '--run-dir', str(run_dir)],
-                         capture_output=True, text=True, env=ros_env, timeout=120)
+                         env=ros_env, timeout=120)
     out = res.stdout + res.stderr
     assert res.returncode == 2, out
     assert 'nope.yaml: no such file' in out, out
@@ -125,9 +124,9 @@ def test_bad_scenario_path_is_refused_before_anything_starts(tmp_path, ros_env):
     ('plant.real_time_factor=2.0', "no node 'plant' in the graph"),
 ])
 def test_unknown_set_key_is_an_error_naming_it(tmp_path, ros_env, item, message):
-    res = subprocess.run(['bash', str(RUN_GRAPH), '--set', item, '--run-dir',
+    res = run_script(['bash', str(RUN_GRAPH), '--set', item, '--run-dir',
                           str(tmp_path / 'run')],
-                         capture_output=True, text=True, env=ros_env, timeout=120)
+                         env=ros_env, timeout=120)
     out = res.stdout + res.stderr
     assert res.returncode == 2, out
     assert message in out and 'started' not in out, out
@@ -137,9 +136,9 @@ def test_set_scenario_file_is_honoured(tmp_path, ros_env):
     """``--set scenario.scenario_file=X`` flies X (the graph file no longer wins)."""
     bad = tmp_path / 'bad.yaml'
     bad.write_text('name: bad\nentries: [{t: 1.0, request: teleport}]\n')
-    res = subprocess.run(['bash', str(RUN_GRAPH), '--set', f'scenario.scenario_file={bad}',
+    res = run_script(['bash', str(RUN_GRAPH), '--set', f'scenario.scenario_file={bad}',
                           '--run-dir', str(tmp_path / 'run'), '--startup-timeout', '120'],
-                         capture_output=True, text=True, env=ros_env, timeout=300)
+                         env=ros_env, timeout=300)
     out = res.stdout + res.stderr
     assert res.returncode == 1, out
     assert 'teleport' in out, out      # the scenario player refused *that* file

@@ -2,6 +2,8 @@
 import os
 from pathlib import Path
 import re
+import signal
+import subprocess
 import sys
 
 import yaml
@@ -27,6 +29,47 @@ def alive(pid: int) -> bool:
         return Path(f'/proc/{pid}/stat').read_text().split()[2] != 'Z'
     except OSError:
         return False
+
+
+def start_script(argv, **kw) -> subprocess.Popen:
+    """Start a graph script (fly.sh, run_graph.sh) in a process group of its own: the runner's
+    nodes are in it too, so :func:`stop_script` can stop everything the script started even
+    when the runner itself is gone (a test that fails mid-flight must not leave eight nodes
+    flying into the next test on the same ROS domain: seen in CI, the next runner's configure
+    requests reached the orphans)."""
+    return subprocess.Popen(argv, start_new_session=True, **kw)
+
+
+def stop_script(proc: subprocess.Popen, grace_s: float = 60.0) -> None:
+    """Stop a script started by :func:`start_script`: SIGINT to the runner (it stops its nodes
+    and closes the bag), and after ``grace_s`` SIGKILL to its whole process group (by the
+    group's id, the runner's PID)."""
+    if proc.poll() is None:
+        try:
+            proc.send_signal(signal.SIGINT)
+            proc.communicate(timeout=grace_s)
+        except (subprocess.TimeoutExpired, ValueError, OSError):
+            pass
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)      # whatever of the group is left
+    except (ProcessLookupError, PermissionError):
+        pass
+    try:
+        proc.wait(timeout=10.0)
+    except subprocess.TimeoutExpired:
+        pass
+
+
+def run_script(argv, timeout: float, **kw) -> subprocess.CompletedProcess:
+    """``subprocess.run(argv, capture_output=True, text=True, timeout=...)`` for a graph script,
+    stopping its whole process group on a time-out or an error (:func:`stop_script`)."""
+    proc = start_script(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except BaseException:
+        stop_script(proc)
+        raise
+    return subprocess.CompletedProcess(argv, proc.returncode, out, err)
 
 
 def graph_twin(scenario: Path, flight):
