@@ -266,9 +266,7 @@ class AngleControllerNode(LayerNode):
         roll, pitch, yaw = euler_from_quat(q)
         self.last_att = (roll, pitch, yaw, w)
         self.last_yaw = yaw
-        if self.imu_fresh.touch(self.now_s()):
-            self.diag.report(DiagnosticStatus.OK, 'imu fresh again: normal control',
-                             name='imu')
+        self.state_sample(self.imu_fresh, 'imu fresh again: normal control')
         if not self.enabled:
             return
         if self.attitude_ref is None:

@@ -121,8 +121,7 @@ class HeightControllerNode(LayerNode):
         except ValueError as exc:
             self.refuse('odom', str(exc))
             return
-        if self.odom_fresh.touch(self.now_s()):
-            self.diag.report(DiagnosticStatus.OK, 'odom fresh again', name='odom')
+        self.state_sample(self.odom_fresh, 'odom fresh again')
         if not self.enabled:
             return
         if self.z_ref is None:

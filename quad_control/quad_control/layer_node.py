@@ -119,6 +119,18 @@ class LayerNode(ManagedNode):
     def on_trust_changed(self, topic: str, trusted: bool) -> None:
         """Hook: a topic became untrusted (an unexpected publisher) or trusted again."""
 
+    def state_sample(self, fresh, recovered: str) -> None:
+        """A sample of the layer's state stream (imu or odom) arrived: touch its freshness and
+        say so on /diagnostics (status ``<node>: <stream>``) on the first sample since configure
+        ('receiving <stream>': the layer can fly from here; a restarted layer's subscription
+        may match the plant's stream seconds after it is active on a loaded machine) and on a
+        recovery (``recovered``)."""
+        first = fresh.last_s is None
+        if fresh.touch(self.now_s()):
+            self.diag.report(DiagnosticStatus.OK, recovered, name=fresh.name)
+        elif first:
+            self.diag.report(DiagnosticStatus.OK, f'receiving {fresh.name}', name=fresh.name)
+
     def count(self, what: str) -> None:
         """Count a refused or ignored input (published in the health status)."""
         self.counts[what] = self.counts.get(what, 0) + 1

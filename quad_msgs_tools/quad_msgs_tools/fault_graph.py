@@ -27,6 +27,9 @@ from quad_msgs_tools.testing import NodeProcess, RosProbe
 #: the flight nodes of the default graph, by the names the executive supervises
 NODES = ('plant_sim', 'angle_controller', 'angle_controller_standby', 'height_controller',
          'position_controller', 'navigation', 'looping', 'executive')
+#: the control layers' state streams: a restarted layer is ready once it says 'receiving <it>'
+STATE_STREAM = {'angle_controller': 'imu', 'angle_controller_standby': 'imu',
+                'height_controller': 'odom', 'position_controller': 'odom'}
 
 
 @dataclass
@@ -224,8 +227,12 @@ class FaultGraph:
 
     def restart(self, name: str, timeout_s: float = 120.0) -> tuple[float, float]:
         """Start node ``name`` again (same command line, autostart: it configures and activates
-        itself) and wait until its lifecycle is active; (sim, wall) time it was active."""
+        itself) and wait until its lifecycle is active and, for a control layer, until it says
+        it receives its state stream (its subscription can match the plant's stream seconds
+        after it is active: a take-off asked before then is aborted for a lost layer, seen in
+        CI); (sim, wall) time it was ready."""
         from quad_msgs_tools.testing import lifecycle_state
+        t_start = time.monotonic()
         n, old = self.gr.by_node[name]
         self.restarts += 1
         argv = list(old.argv) + ['-p', 'autostart:=true']
@@ -239,7 +246,14 @@ class FaultGraph:
             if not p.alive():
                 raise RuntimeError(f'{name} exited on restart: {p.output()[-1500:]}')
             if lifecycle_state(self.probe, full, timeout_sec=2.0) == 'active':
-                return (self.sim_s, time.monotonic())
+                stream = STATE_STREAM.get(name)
+                if stream is None or self.spin_until(lambda: self.find_diag(
+                        lambda d: d.name.endswith(f'{name}: {stream}') and
+                        d.message == f'receiving {stream}', t_start),
+                        max(0.0, deadline - time.monotonic())):
+                    return (self.sim_s, time.monotonic())
+                raise RuntimeError(f'{name} active but no {stream} within {timeout_s:g} s of '
+                                   'its restart')
             self.spin(0.1)
         raise RuntimeError(f'{name} not active {timeout_s:g} s after its restart')
 
