@@ -91,10 +91,14 @@ class LayerNode(ManagedNode):
             self.resolve_topic_name(topics.TRAJECTORY_REF):
                 [n for n in c['integrity.trajectory_ref'] if n]}, self.on_trust_changed)
         self.counts: dict[str, int] = {}
+        self._receiving: str | None = None      # the state stream, once its first sample came
+        self._receiving_said = 0
         self.guarded_sub(Bool, topics.enable_topic(self.LAYER), self._on_enable, qos.LATCHED)
         self.configure_layer()
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.guard.expected:
-            self.timer(0.5, self.guard.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.timer(0.5, self.guard.check, clock=steady)
+        self.timer(1.0, self._say_receiving, clock=steady)
         self.get_logger().info(f'{self.LAYER} layer configured ({self.vehicle_info.name} '
                                f'design, {"enabled" if self.enabled else "disabled"})')
 
@@ -129,7 +133,20 @@ class LayerNode(ManagedNode):
         if fresh.touch(self.now_s()):
             self.diag.report(DiagnosticStatus.OK, recovered, name=fresh.name)
         elif first:
-            self.diag.report(DiagnosticStatus.OK, f'receiving {fresh.name}', name=fresh.name)
+            self._receiving = fresh.name
+            self._say_receiving()
+
+    #: how many times (once a second of wall time) a layer says it receives its state stream:
+    #: /diagnostics is volatile, and a restarted node's publisher can match a listener seconds
+    #: after its first sample (one report alone was lost in CI)
+    RECEIVING_REPORTS = 10
+
+    def _say_receiving(self) -> None:
+        if self._receiving is None or self._receiving_said >= self.RECEIVING_REPORTS:
+            return
+        self._receiving_said += 1
+        self.diag.report(DiagnosticStatus.OK, f'receiving {self._receiving}',
+                         name=self._receiving)
 
     def count(self, what: str) -> None:
         """Count a refused or ignored input (published in the health status)."""
