@@ -21,7 +21,8 @@ Publishes
     angle/role        std_msgs/String (transient local) IN_COMMAND or STANDBY (this instance:
                                                       <node>/role)
     /diagnostics      refused/clamped/ignored inputs, stale state (safe descent), mixer
-                      saturation, a standby taking command, untrusted inputs
+                      saturation, a standby taking command, untrusted inputs, 'receiving imu'
+                      (its first imu sample: once a second for 10 s)
 Lifecycle: managed (quad_msgs_tools.lifecycle); configure loads the design (cache), builds the
 mixer and the cascade and runs one warm-up update; active + enabled: it commands the motors.
 Parameters (ros2_ws/config/control.yaml)

@@ -14,7 +14,8 @@ Publishes
     thrust_cmd        geometry_msgs/WrenchStamped     force.z = collective thrust [N], base_link
     height/state      std_msgs/String (transient local) CHANGE, SETTLE, HOVER (IDLE before the
                                                       first reference)
-    /diagnostics      refused references, stale odom, automaton transitions
+    /diagnostics      refused references, stale odom, automaton transitions, 'receiving odom'
+                      (its first odom sample: once a second for 10 s)
 Lifecycle: managed (quad_msgs_tools.lifecycle); configure loads the design (cache) and builds
 the automaton; active + enabled: it commands the collective.
 Parameters (ros2_ws/config/control.yaml)

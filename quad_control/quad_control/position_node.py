@@ -9,7 +9,8 @@ Subscribes
 Publishes
     attitude_cmd      geometry_msgs/QuaternionStamped roll/pitch references (clamped +-8 deg),
                                                       yaw reference passed through
-    /diagnostics      refused references, stale odom, time saturated at the 8 deg clamp
+    /diagnostics      refused references, stale odom, time saturated at the 8 deg clamp,
+                      'receiving odom' (its first odom sample: once a second for 10 s)
 Lifecycle: managed (quad_msgs_tools.lifecycle); configure loads the design (cache) and builds
 the PDT1; active + enabled: it commands the attitude.
 Parameters (ros2_ws/config/control.yaml)
