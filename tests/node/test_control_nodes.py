@@ -160,15 +160,21 @@ def test_stale_imu_gives_safe_descent(node_logs, ros_env):
             assert probe.wait_for_subscribers(imu, 60.0), angle.output()
             assert probe.wait_for_subscribers(clock, 10.0)
             t_ns = 1_000_000_000
-            for _ in range(50):  # 0.1 s of healthy frames at 500 Hz
+            # 0.1 s of healthy frames at 500 Hz of sim time, each sent once the layer answered
+            # the one before (its motor_cmd carries the frame's stamp): a layer descheduled on a
+            # busy machine (seen beside two CPU burners: its EventsExecutor silent for 2 s, then
+            # the watchdog's fallback) would otherwise find only the last 10 frames queued
+            for _ in range(50):
                 t_ns += 2_000_000
                 clock.publish(Clock(clock=ns_to_stamp(t_ns)))
                 m = Imu()
                 m.header.stamp = ns_to_stamp(t_ns)
                 m.orientation = quat_to_msg((1.0, 0.0, 0.0, 0.0))
                 imu.publish(m)
-                probe.spin_for(0.004)
-            assert probe.spin_until(lambda: len(motor) >= 40, 10.0), angle.output()
+                assert probe.spin_until(lambda t=t_ns: any(
+                    stamp_to_ns(c.header.stamp) == t for c in motor[-5:]), 30.0), \
+                    (t_ns, angle.output())
+            assert len(motor) >= 50
             healthy = np.array(motor[-1].effort)
             for _ in range(100):  # the clock runs on, the imu has stopped
                 t_ns += 2_000_000
