@@ -33,6 +33,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, QuaternionStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry, Path
 import pytest
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, Joy
 from std_msgs.msg import Bool, String
@@ -106,11 +107,18 @@ class Operator:
         self.angle_enable = probe.collect(Bool, '/quad/angle/enable', qos.LATCHED)
         self.diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
         n.create_subscription(Odometry, '/quad/odom', self._on_odom, qos.SENSOR)
-        n.create_subscription(String, '/quad/mode', self._on_mode, qos.LATCHED)
+        # the probe keeps every state of these latched topics, not only the last: beside two
+        # CPU burners it once took looping/state's DONE only after DORMANT (3 ms later) had
+        # replaced it in a reader history of 1 (the publishers' depth 1 is what a late joiner
+        # gets; a reader's depth is its own)
+        states = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                            reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        n.create_subscription(String, '/quad/mode', self._on_mode, states)
         n.create_subscription(String, '/quad/looping/state',
-                              lambda m: self.loop_states.append(m.data), qos.LATCHED)
+                              lambda m: self.loop_states.append(m.data), states)
         n.create_subscription(String, '/quad/navigation/state',
-                              lambda m: self.nav_states.append(m.data), qos.LATCHED)
+                              lambda m: self.nav_states.append(m.data), states)
         n.create_subscription(Path, '/quad/planned_path', self.plans.append, qos.LATCHED)
         n.create_subscription(Odometry, '/quad/trajectory_ref', self._on_traj, qos.SENSOR)
         self.pub_goal = n.create_publisher(PoseStamped, '/quad/goal_pose', qos.COMMAND)
