@@ -201,14 +201,7 @@ class FaultGraph:
     def freeze(self, name: str, wall_s: float) -> tuple[float, float]:
         """SIGSTOP node ``name`` for wall_s of wall time (the probe spins meanwhile), then
         SIGCONT; (sim, wall) time of the stop."""
-        p = self.process(name)
-        t = (self.sim_s, time.monotonic())
-        os.kill(p.pid, signal.SIGSTOP)
-        try:
-            self.spin(wall_s)
-        finally:
-            os.kill(p.pid, signal.SIGCONT)
-        return t
+        return self.freeze_until(name, lambda: False, wall_s)
 
     def freeze_until(self, name: str, done: Callable[[], bool],
                      timeout_s: float) -> tuple[float, float]:

@@ -38,7 +38,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.qos import DurabilityPolicy
 
 from quad_msgs_tools.diagnostics import DiagnosticsReporter, ERROR, OK, WARN
-from quad_msgs_tools.node_utils import ConfigError, declare_parameters, Param
+from quad_msgs_tools.node_utils import ConfigError, declare_parameters, Param, take_queued
 
 SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE
@@ -268,15 +268,11 @@ class ManagedNode(LifecycleNode):
         their callbacks (only while active; the messages are taken anyway); the number taken."""
         n = 0
         for s, callback in list(self._polled):
-            while n < limit:
-                with s.handle:
-                    taken = s.handle.take_message(s.msg_type, False)
-                if taken is None:
-                    break
+            for msg, _info in take_queued(s, False, limit - n):
                 n += 1
                 self.last_input_wall = time.monotonic()
                 if self.active:
-                    callback(taken[0])
+                    callback(msg)
         return n
 
     def destroy_node(self):

@@ -232,6 +232,18 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
     return code
 
 
+def take_queued(sub, raw: bool, limit: int):
+    """Yield ``(message, info)`` for every message queued in subscription ``sub`` (at most
+    ``limit``): the take of a subscription no executor serves (the recorder's raw readers,
+    lifecycle.ManagedNode.polled_sub)."""
+    for _ in range(max(0, limit)):
+        with sub.handle:
+            taken = sub.handle.take_message(sub.msg_type, raw)
+        if taken is None:
+            return
+        yield taken
+
+
 def wait_for_subscribers(publisher, timeout_sec: float, count: int = 1) -> bool:
     """Wait (bounded) until ``publisher`` has at least ``count`` matched subscriptions."""
     deadline = time.monotonic() + timeout_sec

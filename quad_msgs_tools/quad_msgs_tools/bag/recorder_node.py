@@ -63,7 +63,7 @@ from quad_msgs_tools.bag.common import BagError
 from quad_msgs_tools.bag.record import BagWriter
 from quad_msgs_tools.diagnostics import DiagnosticsReporter, OK, WARN
 from quad_msgs_tools.node_utils import (ConfigError, declare_parameters, Param, run_node,
-                                       STOP)
+                                       STOP, take_queued)
 
 MAX_PENDING = 10000
 
@@ -243,13 +243,9 @@ class RecorderNode(Node):
         for topic, sub in list(self._subs.items()):
             if sub is None:
                 continue
-            while n < limit:
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, True)
-                if taken is None:
-                    break
+            for data, info in take_queued(sub, True, limit - n):
                 n += 1
-                self._on_msg(topic, taken[0], taken[1])
+                self._on_msg(topic, data, info)
         return n
 
     def _on_msg(self, topic: str, data: bytes, info: dict) -> None:
