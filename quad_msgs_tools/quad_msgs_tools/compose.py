@@ -11,11 +11,11 @@ for separate processes). The process ends when every managed node is shut down (
 """
 import argparse
 import importlib
-import sys
 
 import yaml
 
-from quad_msgs_tools.node_utils import ConfigError, spin_until_stopped, STOP
+from quad_msgs_tools.lifecycle import all_finalized
+from quad_msgs_tools.node_utils import run_node, spin_until_stopped
 
 
 def _cli_args(namespace: str, name: str, spec: dict) -> list[str]:
@@ -32,52 +32,40 @@ def _cli_args(namespace: str, name: str, spec: dict) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
-    from quad_msgs_tools.lifecycle import all_finalized, autostart_all, make_executor
     ap = argparse.ArgumentParser(prog='compose')
     ap.add_argument('--namespace', default='/quad')
     ap.add_argument('--node', nargs=3, action='append', default=[],
                     metavar=('MODULE', 'NAME', 'SPEC'))
     args = ap.parse_args(argv)
-    from rclpy.signals import SignalHandlerOptions
-    rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
-    STOP.install()
-    nodes = []
-    code = 0
-    try:
-        executor = make_executor()
-        for module, name, spec in args.node:
-            cls = importlib.import_module(module).NODE_CLASS
-            node = cls(cli_args=_cli_args(args.namespace, name, yaml.safe_load(spec) or {}))
-            nodes.append(node)
-            executor.add_node(node)
-        autostart_all(nodes)      # nodes started with autostart:=false wait for the manager
-        driver = next((n for n in nodes if hasattr(n, 'run')), None)
-        if driver is not None:
-            if hasattr(driver, 'min_callbacks_per_frame'):
-                # One executor serves every node: when the plant falls behind it must still
-                # serve about two callbacks per node per frame (imu/odom/clock/timers), or the
-                # executive's timers and services starve while the 500 Hz loop runs on.
-                driver.min_callbacks_per_frame = max(driver.min_callbacks_per_frame,
-                                                     2 * len(nodes))
-            driver.run(executor)
-        else:
-            spin_until_stopped(executor, until=lambda: all_finalized(nodes))
-    except ConfigError as exc:
-        print(f'ERROR: {exc}', file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        for n in nodes:
-            try:
+
+    def make_nodes() -> list:
+        nodes = []
+        try:
+            for module, name, spec in args.node:
+                cls = importlib.import_module(module).NODE_CLASS
+                nodes.append(cls(cli_args=_cli_args(args.namespace, name,
+                                                    yaml.safe_load(spec) or {})))
+        except BaseException:
+            for n in nodes:           # the ones made before the refusal
                 n.destroy_node()
-            except Exception:  # noqa: BLE001 - shutting down anyway
-                pass
-        rclpy.try_shutdown()
-    return code
+            raise
+        return nodes
+
+    return run_node(make_nodes, args=[], spin=_drive)
+
+
+def _drive(nodes: list, executor) -> None:
+    """The plant (a node with ``run``) paces the shared executor; else it spins."""
+    driver = next((n for n in nodes if hasattr(n, 'run')), None)
+    if driver is None:
+        spin_until_stopped(executor, until=lambda: all_finalized(nodes))
+        return
+    if hasattr(driver, 'min_callbacks_per_frame'):
+        # One executor serves every node: when the plant falls behind it must still serve
+        # about two callbacks per node per frame (imu/odom/clock/timers), or the executive's
+        # timers and services starve while the 500 Hz loop runs on.
+        driver.min_callbacks_per_frame = max(driver.min_callbacks_per_frame, 2 * len(nodes))
+    driver.run(executor)
 
 
 if __name__ == '__main__':

@@ -10,7 +10,7 @@ import signal
 import sys
 import threading
 import time
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -20,6 +20,10 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from quad_msgs_tools.core.flight_envelope import Envelope, PARAM_PREFIX as ENVELOPE_PREFIX
+
+
+#: exit code of a node process whose parameter was refused (ConfigError)
+EXIT_CONFIG = 2
 
 
 class ConfigError(ValueError):
@@ -180,52 +184,67 @@ def _fall_back_to_wait_set(executor, node, silent_s: float):
     return single
 
 
-def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
-             spin: Callable[[Node, Any], None] | None = None, executor_kind: str = '') -> int:
-    """Jazzy main idiom: init, spin, exit 0 on SIGINT/SIGTERM, exit 2 on a refused parameter.
+def run_node(make_node: Callable[[], Node | Sequence[Node]], args: Sequence[str] | None = None,
+             spin: Callable[[Any, Any], int | None] | None = None, executor_kind: str = '',
+             refusals: Mapping[type, int] | None = None, stop_code: int = 0) -> int:
+    """The one main() of every node process: init, spin, shut down, exit code.
 
+    ``make_node()`` returns the node, or a list of nodes that share one executor (compose).
     A managed node (quad_msgs_tools.lifecycle.ManagedNode) with ``autostart`` true (a node
     started by hand) is configured and activated here; with ``autostart:=false`` it waits for
-    the graph's lifecycle manager. The process ends when the node is shut down (finalized).
-    ``spin(node, executor)`` replaces the spin loop for nodes that run their own loop (the plant
-    paces its integration and serves callbacks in between).
+    the graph's lifecycle manager. By default the process spins until SIGINT/SIGTERM or until
+    every managed node is shut down (finalized). ``spin(node, executor)`` replaces that loop for
+    nodes that run their own (the plant paces its integration, the replayer plays its bag, a
+    one-shot tool publishes once); what it returns (an int) is the exit code.
     ``executor_kind`` 'events' (the default) spins with rclpy's EventsExecutor: a callback costs
     ~30 us instead of ~190 us with the SingleThreadedExecutor, which matters for every node on
     the 500/100 Hz streams on two cores; 'single' takes the SingleThreadedExecutor (the
     recorder needs it: the EventsExecutor cannot take raw subscriptions in rclpy 7.1.6). A node
     whose ``executor_kind()`` names one gets that one (the standby angle layer: 'single').
     ``QUAD_EXECUTOR`` in the environment overrides all of them.
+
+    Exit codes: 0 (or ``stop_code``) after SIGINT/SIGTERM; 2 for a refused parameter
+    (ConfigError); ``refusals`` maps further exception types to their codes (the operator
+    tools' refused input: 1). Each refusal prints ``ERROR: <reason>`` on stderr.
     """
     from quad_msgs_tools.lifecycle import all_finalized, autostart_all, make_executor
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     STOP.install()
-    node = None
+    nodes: list[Node] = []
+    codes = {ConfigError: EXIT_CONFIG, **(refusals or {})}
     code = 0
     try:
-        node = make_node()
-        autostart_all([node])
+        made = make_node()
+        single = isinstance(made, Node)
+        nodes = [made] if single else list(made)
+        autostart_all(nodes)
         # a node may name its own executor (the hot standby: see ManagedNode.executor_kind)
-        own = getattr(node, 'executor_kind', None)
+        own = getattr(nodes[0], 'executor_kind', None) if single else None
         executor = make_executor((own() if callable(own) else '') or executor_kind)
-        executor.add_node(node)
+        for n in nodes:
+            executor.add_node(n)
         if spin is None:
-            spin_until_stopped(executor, until=lambda: all_finalized([node]), node=node)
+            spin_until_stopped(executor, until=lambda: all_finalized(nodes),
+                               node=nodes[0] if single else None)
         else:
-            spin(node, executor)
-    except ConfigError as exc:
+            code = spin(made, executor) or 0
+        if STOP.is_set():
+            code = code or stop_code
+    except tuple(codes) as exc:
         print(f'ERROR: {exc}', file=sys.stderr)
-        code = 2
+        code = next(c for t, c in codes.items() if isinstance(exc, t))
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        code = stop_code
     except Exception:
         # A signal that arrives while the node is still starting shuts the context down under
         # it; what then fails is a consequence of the requested stop, not an error.
         if rclpy.ok():
             raise
+        code = stop_code
     finally:
-        if node is not None:
+        for n in nodes:
             try:
-                node.destroy_node()
+                n.destroy_node()
             except Exception:  # noqa: BLE001 - shutting down anyway
                 pass
         rclpy.try_shutdown()

@@ -62,10 +62,9 @@ import threading
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from rosbags.interfaces import QosDurability, QosHistory, QosReliability
 from rosgraph_msgs.msg import Clock
@@ -73,9 +72,9 @@ from rosgraph_msgs.msg import Clock
 from quad_msgs_tools import qos as Q
 from quad_msgs_tools.bag.common import BagError
 from quad_msgs_tools.bag.replay import matches, ReplayPlan
-from quad_msgs_tools.node_utils import StopOnSignal
 from quad_msgs_tools.diagnostics import DiagnosticsReporter, OK, WARN
-from quad_msgs_tools.node_utils import ConfigError, declare_parameters, Param
+from quad_msgs_tools.node_utils import (ConfigError, declare_parameters, Param, run_node,
+                                       stop_requested)
 from quad_msgs_tools.topics import CLOCK
 
 PARAMS = (
@@ -331,20 +330,19 @@ class ReplayerNode(Node):
 def main(args=None) -> None:
     argv = sys.argv if args is None else args
     plain = remove_ros_args(argv)[1:]
-    stop = StopOnSignal().install()
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    code = 0
-    executor = None
-    spinner = None
+    sys.exit(run_node(lambda: ReplayerNode(plain[0] if plain else ''), argv, spin=_play,
+                      executor_kind='single'))
+
+
+def _play(node: ReplayerNode, executor) -> None:
+    """Play the bag on this thread while a second one serves the executor (lockstep answers)."""
+    done = threading.Event()
+    spinner = threading.Thread(target=_serve, args=(executor, done), daemon=True)
+    spinner.start()
+
+    def ok() -> bool:
+        return not stop_requested() and rclpy.ok()
     try:
-        node = ReplayerNode(plain[0] if plain else '')
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        spinner = threading.Thread(target=_spin, args=(executor,), daemon=True)
-        spinner.start()
-        def ok() -> bool:
-            return not stop.is_set() and rclpy.ok()
         node.wait_for_subscribers(ok)
         node.play(ok)
         if ok():
@@ -352,31 +350,15 @@ def main(args=None) -> None:
             time.sleep(0.2)  # let the last reliable messages go out
         while ok() and node.p['keep_alive']:
             time.sleep(0.1)
-    except ConfigError as exc:
-        print(f'ERROR: {exc}', file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
     finally:
-        rclpy.try_shutdown()  # wakes the spinning executor; its thread ends
-        if spinner is not None:
-            spinner.join(timeout=2.0)
-        if executor is not None:
-            try:
-                executor.shutdown(timeout_sec=1.0)
-            except Exception:  # noqa: BLE001
-                pass
-        if node is not None:
-            try:
-                node.destroy_node()
-            except Exception:  # noqa: BLE001
-                pass
-    sys.exit(code)
+        done.set()
+        spinner.join(timeout=2.0)
 
 
-def _spin(executor) -> None:
+def _serve(executor, done: threading.Event) -> None:
     try:
-        executor.spin()
+        while not done.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # noqa: BLE001 - the context went down under us

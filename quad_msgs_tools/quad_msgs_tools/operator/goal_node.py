@@ -27,21 +27,13 @@ import sys
 from typing import Sequence
 
 from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
 
-from quad_msgs_tools import qos, topics
+from quad_msgs_tools import topics
 from quad_msgs_tools.convert import pose_msg
-from quad_msgs_tools.node_utils import declare_parameters, Param
-from quad_msgs_tools.operator._common import (ENVELOPE_PARAMS, envelope_from, EXIT_INPUT,
-                                              EXIT_OK, publish_once, run_one_shot, split_args,
-                                              wait_for_clock)
+from quad_msgs_tools.operator._common import REQUEST_PARAMS as PARAMS, run_request
 from quad_msgs_tools.operator.mission_io import InputError, load_goal, validate_goal
 
-PARAMS = ENVELOPE_PARAMS + [
-    Param('wait_for_subscriber_s', 10.0, 'bounded wait for a subscriber [s, wall clock]',
-          0.0, 3600.0),
-    Param('frame_id', topics.WORLD_FRAME, 'frame of the published pose'),
-]
+__all__ = ['PARAMS', 'main']
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -57,44 +49,26 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _body(argv: Sequence[str]) -> int:
-    parser = _parser()
-    args, _ = split_args(argv, parser)
-    node = Node('goal')
-    try:
-        values = declare_parameters(node, PARAMS)
-        envelope, _ = envelope_from(values)
-        try:
-            if args.file:
-                if any(v is not None for v in (args.x, args.y, args.z, args.yaw, args.yaw_deg)):
-                    raise InputError('give --file or --x/--y/--z/--yaw-deg, not both')
-                goal = load_goal(args.file, envelope)
-            else:
-                missing = [k for k in ('x', 'y', 'z') if getattr(args, k) is None]
-                if missing:
-                    raise InputError('missing ' + ', '.join(f'--{k}' for k in missing))
-                yaw = (args.yaw if args.yaw is not None
-                       else math.radians(args.yaw_deg if args.yaw_deg is not None else 0.0))
-                goal = validate_goal(args.x, args.y, args.z, yaw, envelope, 'goal')
-        except InputError as exc:
-            print(f'ERROR: {exc}', file=sys.stderr)
-            return EXIT_INPUT
-        what = (f'goal ({goal.x:g}, {goal.y:g}, {goal.z:g}) yaw '
-                f'{math.degrees(goal.yaw_rad):.1f} deg')
-        if args.dry_run:
-            print(f'OK: {what}')
-            return EXIT_OK
-        pub = node.create_publisher(PoseStamped, topics.GOAL_POSE, qos.COMMAND)
-        wait_for_clock(node, 2.0)
-        msg = pose_msg(node.get_clock().now().to_msg(), values['frame_id'],
-                       goal.x, goal.y, goal.z, goal.yaw_rad)
-        return publish_once(node, pub, msg, values['wait_for_subscriber_s'], what)
-    finally:
-        node.destroy_node()
+def _build(args, envelope, _limits):
+    """The goal from --file or --x/--y/--z/--yaw(-deg), validated in the envelope."""
+    if args.file:
+        if any(v is not None for v in (args.x, args.y, args.z, args.yaw, args.yaw_deg)):
+            raise InputError('give --file or --x/--y/--z/--yaw-deg, not both')
+        goal = load_goal(args.file, envelope)
+    else:
+        missing = [k for k in ('x', 'y', 'z') if getattr(args, k) is None]
+        if missing:
+            raise InputError('missing ' + ', '.join(f'--{k}' for k in missing))
+        yaw = (args.yaw if args.yaw is not None
+               else math.radians(args.yaw_deg if args.yaw_deg is not None else 0.0))
+        goal = validate_goal(args.x, args.y, args.z, yaw, envelope, 'goal')
+    what = f'goal ({goal.x:g}, {goal.y:g}, {goal.z:g}) yaw {math.degrees(goal.yaw_rad):.1f} deg'
+    return what, lambda stamp, frame_id: pose_msg(stamp, frame_id, goal.x, goal.y, goal.z,
+                                                  goal.yaw_rad)
 
 
 def main(args: Sequence[str] | None = None) -> None:
-    sys.exit(run_one_shot(_body, args))
+    sys.exit(run_request('goal', args, _parser(), _build, PoseStamped, topics.GOAL_POSE))
 
 
 if __name__ == '__main__':

@@ -57,19 +57,18 @@ from typing import Generator, Sequence
 
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 from std_srvs.srv import Trigger
 
 from quad_msgs_tools import diagnostics, qos, topics
 from quad_msgs_tools.convert import pose_msg, stamp_to_ns
-from quad_msgs_tools.node_utils import ConfigError, declare_parameters, Param
-from quad_msgs_tools.operator._common import (ENVELOPE_PARAMS, envelope_from, EXIT_CONFIG,
-                                              EXIT_INPUT, EXIT_OK, resolve_operator_file,
+from quad_msgs_tools.node_utils import (ConfigError, declare_parameters, Param, run_node,
+                                       stop_requested)
+from quad_msgs_tools.operator._common import (ENVELOPE_PARAMS, envelope_from, EXIT_INPUT,
+                                              EXIT_OK, resolve_operator_file,
                                               split_args)
 from quad_msgs_tools.operator.mission_io import InputError
 from quad_msgs_tools.operator.scenario import Entry, load_scenario, Scenario, Timetable
@@ -441,40 +440,27 @@ def _parser() -> argparse.ArgumentParser:
 
 def run(argv: Sequence[str] | None = None) -> int:
     args, full = split_args(argv, _parser())
-    rclpy.init(args=full)
-    node = None
-    try:
-        try:
-            node = ScenarioNode(args.file)
-        except ConfigError as exc:
-            print(f'ERROR: {exc}', file=sys.stderr)
-            return EXIT_CONFIG
-        except InputError as exc:
-            print(f'ERROR: {exc}', file=sys.stderr)
-            return EXIT_INPUT
+
+    def play(node: ScenarioNode, executor) -> int:
         if args.check:
             sc = node.scenario
             print(f'OK: {sc.source}: {len(sc.entries)} entries, ends at t={sc.end_s:g} s')
             for e in sc.entries:
                 print(f'  t={e.t_s:8.2f}  {e.describe()}' + ('  [required]' if e.required else ''))
             return EXIT_OK
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while node.exit_code is None:
+        while node.exit_code is None and not stop_requested():
             executor.spin_once(timeout_sec=0.1)
+        if node.exit_code is None:
+            node.get_logger().warning('scenario interrupted')
+            return EXIT_OK
         end = time.monotonic() + 0.3    # let the final /diagnostics out
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
         node.flush()
         return node.exit_code
-    except (KeyboardInterrupt, ExternalShutdownException):
-        if node is not None:
-            node.get_logger().warning('scenario interrupted')
-        return EXIT_OK
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+
+    return run_node(lambda: ScenarioNode(args.file), full, spin=play, executor_kind='single',
+                    refusals={InputError: EXIT_INPUT})
 
 
 def main(args: Sequence[str] | None = None) -> None:

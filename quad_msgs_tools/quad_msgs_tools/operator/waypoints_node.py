@@ -29,22 +29,14 @@ import sys
 from typing import Sequence
 
 from nav_msgs.msg import Path
-from rclpy.node import Node
 
-from quad_msgs_tools import qos, topics
+from quad_msgs_tools import topics
 from quad_msgs_tools.convert import pose_msg
-from quad_msgs_tools.node_utils import declare_parameters, Param
-from quad_msgs_tools.operator._common import (ENVELOPE_PARAMS, envelope_from, EXIT_INPUT,
-                                              EXIT_OK, publish_once, run_one_shot, split_args,
-                                              wait_for_clock)
-from quad_msgs_tools.operator.mission_io import (format_points, InputError, load_waypoints,
+from quad_msgs_tools.operator._common import REQUEST_PARAMS as PARAMS, run_request
+from quad_msgs_tools.operator.mission_io import (format_points, load_waypoints,
                                                  parse_points_arg, Waypoint)
 
-PARAMS = ENVELOPE_PARAMS + [
-    Param('wait_for_subscriber_s', 10.0, 'bounded wait for a subscriber [s, wall clock]',
-          0.0, 3600.0),
-    Param('frame_id', topics.WORLD_FRAME, 'frame of the published path'),
-]
+__all__ = ['PARAMS', 'main', 'path_msg']
 
 
 def path_msg(stamp, frame_id: str, points: Sequence[Waypoint]) -> Path:
@@ -65,32 +57,16 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _body(argv: Sequence[str]) -> int:
-    args, _ = split_args(argv, _parser())
-    node = Node('waypoints')
-    try:
-        values = declare_parameters(node, PARAMS)
-        envelope, limits = envelope_from(values)
-        try:
-            points = (load_waypoints(args.file, envelope, limits) if args.file
-                      else parse_points_arg(args.points, envelope, limits))
-        except InputError as exc:
-            print(f'ERROR: {exc}', file=sys.stderr)
-            return EXIT_INPUT
-        what = f'{len(points)} waypoints {format_points(points)}'
-        if args.dry_run:
-            print(f'OK: {what}')
-            return EXIT_OK
-        pub = node.create_publisher(Path, topics.WAYPOINTS, qos.COMMAND)
-        wait_for_clock(node, 2.0)
-        msg = path_msg(node.get_clock().now().to_msg(), values['frame_id'], points)
-        return publish_once(node, pub, msg, values['wait_for_subscriber_s'], what)
-    finally:
-        node.destroy_node()
+def _build(args, envelope, limits):
+    """The mission from --file or --points, validated in the envelope and the limits."""
+    points = (load_waypoints(args.file, envelope, limits) if args.file
+              else parse_points_arg(args.points, envelope, limits))
+    return (f'{len(points)} waypoints {format_points(points)}',
+            lambda stamp, frame_id: path_msg(stamp, frame_id, points))
 
 
 def main(args: Sequence[str] | None = None) -> None:
-    sys.exit(run_one_shot(_body, args))
+    sys.exit(run_request('waypoints', args, _parser(), _build, Path, topics.WAYPOINTS))
 
 
 if __name__ == '__main__':
