@@ -56,7 +56,7 @@ from std_msgs.msg import String
 from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import euler_from_quat, motor_cmd_msg, quat_from_msg, stamp_to_ns
-from quad_msgs_tools.node_utils import Freshness, Param, run_node
+from quad_msgs_tools.node_utils import Freshness, Param, node_main
 from quad_plant.core.envelope import check_stamp, check_state
 
 
@@ -327,9 +327,7 @@ class AngleControllerNode(LayerNode):
 
 NODE_CLASS = AngleControllerNode
 
-
-def main(args=None) -> int:
-    return run_node(NODE_CLASS, args, executor_kind='events')
+main = node_main(NODE_CLASS, executor_kind='events')  # main(args=None) -> exit code
 
 
 if __name__ == '__main__':

@@ -38,7 +38,7 @@ from std_msgs.msg import String
 from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import euler_from_quat, quat_from_msg, stamp_to_ns
-from quad_msgs_tools.node_utils import Freshness, Param, run_node
+from quad_msgs_tools.node_utils import Freshness, Param, node_main
 from quad_plant.core.envelope import check_stamp, check_state
 
 
@@ -85,12 +85,9 @@ class HeightControllerNode(LayerNode):
         self.pub_state.publish(String(data=self.automaton.state_name))
 
     def _on_ref(self, msg: PoseStamped) -> None:
-        try:
-            _, _, z, _ = self.validate_position_ref(msg)
-        except ValueError as exc:
-            self.refuse('position_ref', str(exc))
-            return
-        self.z_ref = z
+        ref = self.position_ref_or_refuse(msg)
+        if ref is not None:
+            self.z_ref = ref[2]
 
     def _on_mode(self, msg: String) -> None:
         self.mode = str(msg.data)
@@ -159,9 +156,7 @@ class HeightControllerNode(LayerNode):
 
 NODE_CLASS = HeightControllerNode
 
-
-def main(args=None) -> int:
-    return run_node(NODE_CLASS, args)
+main = node_main(NODE_CLASS)  # main(args=None) -> exit code
 
 
 if __name__ == '__main__':

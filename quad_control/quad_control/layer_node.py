@@ -181,3 +181,12 @@ class LayerNode(ManagedNode):
         if not math.isfinite(yaw):
             raise ValueError('yaw is not finite')
         return x, y, z, yaw
+
+    def position_ref_or_refuse(self, msg: PoseStamped
+                               ) -> tuple[float, float, float, float] | None:
+        """:meth:`validate_position_ref`, or None after refusing it on /diagnostics."""
+        try:
+            return self.validate_position_ref(msg)
+        except ValueError as exc:
+            self.refuse('position_ref', str(exc))
+            return None

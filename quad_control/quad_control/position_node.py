@@ -29,7 +29,7 @@ from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import (euler_from_quat, quat_from_euler, quat_from_msg,
                                      quat_to_msg, stamp_to_ns)
-from quad_msgs_tools.node_utils import Freshness, run_node
+from quad_msgs_tools.node_utils import Freshness, node_main
 from quad_plant.core.envelope import check_stamp, check_state
 
 
@@ -53,12 +53,9 @@ class PositionControllerNode(LayerNode):
         self._reset_filter = True
 
     def _on_ref(self, msg: PoseStamped) -> None:
-        try:
-            x, y, _, yaw = self.validate_position_ref(msg)
-        except ValueError as exc:
-            self.refuse('position_ref', str(exc))
-            return
-        self.ref = (x, y, yaw)
+        ref = self.position_ref_or_refuse(msg)
+        if ref is not None:
+            self.ref = (ref[0], ref[1], ref[3])
 
     def on_enable_changed(self, enabled: bool) -> None:
         self._reset_filter = True
@@ -114,9 +111,7 @@ class PositionControllerNode(LayerNode):
 
 NODE_CLASS = PositionControllerNode
 
-
-def main(args=None) -> int:
-    return run_node(NODE_CLASS, args)
+main = node_main(NODE_CLASS)  # main(args=None) -> exit code
 
 
 if __name__ == '__main__':

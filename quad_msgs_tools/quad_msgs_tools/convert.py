@@ -14,6 +14,7 @@ from sensor_msgs.msg import JointState
 
 from quad_msgs_tools.topics import ROTOR_NAMES
 from quad_plant.core.envelope import STATE_BOUNDS
+from quad_plant.core.rotation import euler_zyx_wxyz, quat_from_euler  # noqa: F401 (for nodes)
 
 
 def stamp_to_ns(stamp: Time) -> int:
@@ -49,21 +50,9 @@ def quat_from_msg(msg: Quaternion) -> np.ndarray:
 
 
 def euler_from_quat(q_wxyz: Sequence[float]) -> tuple[float, float, float]:
-    """ZYX Euler angles (roll, pitch, yaw) [rad] of a [w, x, y, z] quaternion."""
+    """ZYX Euler angles (roll, pitch, yaw) [rad] of a [w, x, y, z] sequence (rotation.py)."""
     w, x, y, z = (float(v) for v in q_wxyz)
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = -math.asin(max(-1.0, min(1.0, 2.0 * (x * z - w * y))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def quat_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """[w, x, y, z] quaternion of ZYX Euler angles [rad] (R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+    return euler_zyx_wxyz(w, x, y, z)
 
 
 def motor_cmd_msg(stamp: Time, voltages_v: Sequence[float], sender: str = '') -> JointState:

@@ -411,6 +411,14 @@ class GraphRun:
                 return n['name'], p
         return None
 
+    def _wait_slice(self, mgr, slice_s: float, phase: str) -> str | None:
+        """Serve the lifecycle manager for one slice: '' if the runner is being stopped, the
+        reason if a process died (``phase`` says when), else None (go on waiting)."""
+        mgr.spin(slice_s)
+        if self.stop_sig is not None:
+            return ''
+        return self._check_alive(phase) or None
+
     def _check_alive(self, during: str) -> str:
         """'' or the cause when a process ended while it should run."""
         dead = self._dead_process()
@@ -455,9 +463,9 @@ class GraphRun:
             mgr.request(n, 'configure')
         waiting = set(self.managed)
         while waiting:
-            mgr.spin(0.1)
-            if self.stop_sig is not None:
-                return ''
+            halt = self._wait_slice(mgr, 0.1, 'while configuring')
+            if halt is not None:
+                return halt
             for n in sorted(waiting):
                 ok = mgr.result(n)
                 if ok is None:
@@ -467,9 +475,6 @@ class GraphRun:
                 if not ok:
                     return (f'{n} refused to configure: {st.error or "see " + str(self._log(n))}')
                 self.say(f'{n} configured in {st.configure_s or 0.0:.1f} s')
-            why = self._check_alive('while configuring')
-            if why:
-                return why
             now = time.monotonic()
             if now > deadline:
                 slow = sorted(waiting, key=lambda x: mgr.nodes[x].t_configure_start or now)
@@ -485,27 +490,21 @@ class GraphRun:
         for n in self.managed:
             mgr.request(n, 'activate')
             while True:
-                mgr.spin(0.05)
+                halt = self._wait_slice(mgr, 0.05, 'while activating')
+                if halt is not None:
+                    return halt
                 ok = mgr.result(n)
                 if ok is not None:
                     break
-                if self.stop_sig is not None:
-                    return ''
-                why = self._check_alive('while activating')
-                if why:
-                    return why
                 if time.monotonic() > deadline:
                     return f'{n} did not activate within {self.startup_timeout_s:g} s'
             if not ok:
                 return f'{n} refused to activate: {mgr.nodes[n].error or "see its log"}'
         # 4. standalone tools ready
         while not all(mgr.ready.values()):
-            mgr.spin(0.1)
-            if self.stop_sig is not None:
-                return ''
-            why = self._check_alive('before it was ready')
-            if why:
-                return why
+            halt = self._wait_slice(mgr, 0.1, 'before it was ready')
+            if halt is not None:
+                return halt
             if time.monotonic() > deadline:
                 late = [n for n, r in mgr.ready.items() if not r]
                 tails = '; '.join(f'{n}: {_log_tail(self.by_node[n][1])}' for n in late

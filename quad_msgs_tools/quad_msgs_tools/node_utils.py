@@ -251,6 +251,15 @@ def run_node(make_node: Callable[[], Node | Sequence[Node]], args: Sequence[str]
     return code
 
 
+def node_main(make_node: Callable[[], Node], **run_kwargs: Any
+              ) -> Callable[[Sequence[str] | None], int]:
+    """The ``main(args=None) -> exit code`` of a node module: :func:`run_node` of ``make_node``
+    with ``run_kwargs`` (executor_kind, spin, ...)."""
+    def main(args: Sequence[str] | None = None) -> int:
+        return run_node(make_node, args, **run_kwargs)
+    return main
+
+
 def take_queued(sub, raw: bool, limit: int):
     """Yield ``(message, info)`` for every message queued in subscription ``sub`` (at most
     ``limit``): the take of a subscription no executor serves (the recorder's raw readers,

@@ -3,6 +3,7 @@
 Names under the vehicle namespace are relative (``odom``, not ``/quad/odom``): nodes are started
 with ``--ros-args -r __ns:=/quad``, so the same code runs several vehicles in one graph.
 """
+from quad_msgs_tools.core.layers import LAYERS
 
 NAMESPACE = '/quad'
 
@@ -31,7 +32,7 @@ TRAJECTORY_REF_ACCEL = 'trajectory_ref/accel'
 VEHICLE = 'vehicle'
 
 # Layers switched by the executive: '<layer>/enable' (std_msgs/Bool) and '<layer>/state'.
-LAYERS = ('angle', 'height', 'position', 'navigation', 'looping')
+# (LAYERS: quad_msgs_tools.core.layers, the one definition)
 
 
 def enable_topic(layer: str) -> str:

@@ -84,7 +84,7 @@ from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import ns_to_stamp, parse_pose, pose_msg
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
 from quad_msgs_tools.node_utils import (ENVELOPE_PARAMS, envelope_from_params, Param,
-                                       run_node)
+                                       node_main)
 from quad_navigation.core.executive import Event, LAYERS, PositionRequest
 from quad_navigation.core.executive_controller import (ExecutiveConfig, ExecutiveController,
                                                        VehicleSample)
@@ -404,18 +404,18 @@ class ExecutiveNode(ManagedNode):
                                 for ps in msg.poses])
 
     def _on_nav(self, msg: String) -> None:
-        if self.active and self.started:
-            self.ctl.set_nav_state(msg.data, self.now_s())
-            self._apply_outputs()
-        else:
-            self.ctl.nav_state = msg.data
+        self._on_layer_state(msg.data, self.ctl.set_nav_state, 'nav_state')
 
     def _on_loop(self, msg: String) -> None:
+        self._on_layer_state(msg.data, self.ctl.set_loop_state, 'loop_state')
+
+    def _on_layer_state(self, state: str, set_state, attribute: str) -> None:
+        """A layer's state: an event for the controller once flying, else only remembered."""
         if self.active and self.started:
-            self.ctl.set_loop_state(msg.data, self.now_s())
+            set_state(state, self.now_s())
             self._apply_outputs()
         else:
-            self.ctl.loop_state = msg.data
+            setattr(self.ctl, attribute, state)
 
     def _on_goal(self, msg: PoseStamped) -> None:
         if not self.started:
@@ -497,9 +497,7 @@ class ExecutiveNode(ManagedNode):
 
 NODE_CLASS = ExecutiveNode
 
-
-def main(args=None) -> int:
-    return run_node(NODE_CLASS, args)
+main = node_main(NODE_CLASS)  # main(args=None) -> exit code
 
 
 if __name__ == '__main__':

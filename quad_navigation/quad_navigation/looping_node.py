@@ -44,7 +44,7 @@ from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import motor_cmd_msg, quat_from_msg, stamp_to_ns
 from quad_plant.core.envelope import check_stamp, check_state
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
-from quad_msgs_tools.node_utils import Param, run_node
+from quad_msgs_tools.node_utils import Param, node_main
 from quad_navigation.core.looping import LoopingConfig, LoopingController, tau1_with_lag
 from quad_navigation.node_common import OdomSample, parse_odom
 from quad_plant.core.rotation import rotation_matrix
@@ -197,9 +197,7 @@ class LoopingNode(ManagedNode):
 
 NODE_CLASS = LoopingNode
 
-
-def main(args=None) -> int:
-    return run_node(NODE_CLASS, args)
+main = node_main(NODE_CLASS)  # main(args=None) -> exit code
 
 
 if __name__ == '__main__':

@@ -58,7 +58,7 @@ from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose, pose_msg, quat_from_euler, quat_to_msg
 from quad_msgs_tools.lifecycle import ManagedNode
 from quad_msgs_tools.core.limits import TILT_LIMIT_DEG
-from quad_msgs_tools.node_utils import ENVELOPE_PARAMS, envelope_from_params, Param, run_node
+from quad_msgs_tools.node_utils import ENVELOPE_PARAMS, envelope_from_params, Param, node_main
 from quad_navigation.core.executive_controller import VehicleSample
 from quad_navigation.core.fly_by_wire import FlyByWireConfig
 from quad_navigation.core.mission import MissionVariant, prepare_mission
@@ -290,9 +290,7 @@ class NavigationNode(ManagedNode):
 
 NODE_CLASS = NavigationNode
 
-
-def main(args=None) -> int:
-    return run_node(NODE_CLASS, args)
+main = node_main(NODE_CLASS)  # main(args=None) -> exit code
 
 
 if __name__ == '__main__':

@@ -400,32 +400,43 @@ class BatchRunner:
             self._last_command_s = t
 
     def run(self, duration_s: float) -> None:
-        """Advance the closed loop by duration_s [s] (rounded to whole plant steps)."""
+        """Advance the closed loop by duration_s [s] (rounded to whole plant steps).
+
+        Every plant step that starts a controller or log period runs those ticks first (the
+        outer layers, then the angle layer); the steps between them go to the plant in one
+        ``step_n`` call. With wind, sensors or the estimator (``_realism``) their ticks come
+        first and the controllers read the measured (or estimated) state instead of the truth.
+        """
         n = int(round(duration_s / self.dt_s))
-        if self._realism:
-            self._run_realism(n)
-            return
+        realism = self._realism
         dt = self.dt_s
         plant_step = self.plant.step
         step_n = getattr(self.plant, 'step_n', None)
         ad, od, ld = self._angle_div, self._outer_div, self._log_div
-        chunk = math.gcd(math.gcd(ad, od), ld)
+        chunk = self._real_chunk if realism else math.gcd(math.gcd(ad, od), ld)
         rows = self._rows
+        est = self.estimator
         s = self.state
         k_end = self.step_index + n
         while self.step_index < k_end:
             k = self.step_index
             t = k * dt
             if k % chunk == 0:
-                eul = euler_from_quat(s[6], s[7], s[8], s[9])
+                m_s = self._realism_tick(k, t, s) if realism else s
+                eul = euler_from_quat(m_s[6], m_s[7], m_s[8], m_s[9])
                 if k % od == 0:
                     self.state = s
-                    self._outer(t, s, eul)
+                    self._outer(t, m_s, eul)
                     s = self.state  # a hook may have replaced the state
                 if k % ad == 0:
-                    self._angle_tick(t, s[6:10], (s[10], s[11], s[12]), eul)
+                    self._angle_tick(t, m_s[6:10], (m_s[10], m_s[11], m_s[12]), eul)
                 if k % ld == 0:
-                    rows.append(self._row(t, s, eul))
+                    if realism:       # the truth, then what the controllers read
+                        rows.append(self._row(t, s, euler_from_quat(s[6], s[7], s[8], s[9]))
+                                    + (None if est is None else m_s, self._wind_now.copy(),
+                                       None if est is None else est.health.value))
+                    else:
+                        rows.append(self._row(t, s, eul))
             m = min(chunk - k % chunk, k_end - k)  # plant steps until the next event
             if m > 1 and step_n is not None:
                 s = step_n(s, self.voltages_v, dt, m)
@@ -488,39 +499,6 @@ class BatchRunner:
         self._nav_list = xl
         self._nav_fresh = False
         return xl
-
-    def _run_realism(self, n: int) -> None:
-        """run() with wind / sensors / estimator: the same schedule plus their ticks."""
-        dt = self.dt_s
-        step_n = self.plant.step_n
-        ad, od, ld = self._angle_div, self._outer_div, self._log_div
-        chunk = self._real_chunk
-        rows = self._rows
-        s = self.state
-        k_end = self.step_index + n
-        est = self.estimator
-        while self.step_index < k_end:
-            k = self.step_index
-            t = k * dt
-            if k % chunk == 0:
-                m_s = self._realism_tick(k, t, s)
-                eul = euler_from_quat(m_s[6], m_s[7], m_s[8], m_s[9])
-                if k % od == 0:
-                    self.state = s
-                    self._outer(t, m_s, eul)
-                    s = self.state  # a hook may have replaced the state
-                if k % ad == 0:
-                    self._angle_tick(t, m_s[6:10], m_s[10:13], eul)
-                if k % ld == 0:
-                    rows.append(self._row(t, s, euler_from_quat(s[6], s[7], s[8], s[9]))
-                                + (None if est is None else m_s,
-                                   self._wind_now.copy(),
-                                   None if est is None else est.health.value))
-            m = min(chunk - k % chunk, k_end - k)
-            s = step_n(s, self.voltages_v, dt, m) if m > 1 else \
-                self.plant.step(s, self.voltages_v, dt)
-            self.step_index = k + m
-        self.state = s
 
     def run_until(self, t_end_s: float) -> None:
         """Advance to simulation time t_end_s [s]."""

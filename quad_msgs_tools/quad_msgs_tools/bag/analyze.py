@@ -30,6 +30,7 @@ from rosbags.typesys import get_typestore, Stores
 
 from quad_msgs_tools.bag.common import BagError, check_bag_dir, Progress
 from quad_msgs_tools.core.limits import TILT_LIMIT_DEG
+from quad_plant.core.rotation import euler_zyx_many, quat_rotate_many
 
 U_MAX_V = 12.0          # motor voltage limit (MODEL_SPEC 4.1)
 SAT_EPS_V = 1e-3        # a voltage within this of 0 or U_max counts as saturated
@@ -125,28 +126,6 @@ class Flight:
     @property
     def duration_s(self) -> float:
         return max(0.0, (self.end_ns - self.start_ns) * 1e-9)
-
-
-# -- quaternion helpers (no convert.py: it imports message classes) ---------------------------
-
-def quat_to_rpy(q: np.ndarray) -> np.ndarray:
-    """(N,4) [w,x,y,z] -> (N,3) roll, pitch, yaw [rad], ZYX."""
-    q = np.asarray(q, dtype=float).reshape(-1, 4)
-    w, x, y, z = q.T
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.stack([roll, pitch, yaw], axis=1)
-
-
-def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate (N,3) body vectors to world with (N,4) [w,x,y,z] body->world quaternions."""
-    q = np.asarray(q, dtype=float).reshape(-1, 4)
-    v = np.asarray(v, dtype=float).reshape(-1, 3)
-    w = q[:, :1]
-    u = q[:, 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
 
 
 # -- loading ------------------------------------------------------------------------------
@@ -355,7 +334,7 @@ def _load(reader: AnyReader, path: Path, progress: bool, namespace: str | None) 
             quats = np.array([(ps.pose.orientation.w, ps.pose.orientation.x,
                                ps.pose.orientation.y, ps.pose.orientation.z)
                               for ps in msg.poses], dtype=float).reshape(-1, 4)
-            yaw = quat_to_rpy(quats)[:, 2] if len(quats) else np.zeros(0)
+            yaw = euler_zyx_many(quats)[:, 2] if len(quats) else np.zeros(0)
             (fl.waypoints if r == WAYPOINTS else fl.planned_path).append((t, pos, yaw))
         elif r == DIAGNOSTICS:
             for st in msg.status:
@@ -405,20 +384,20 @@ def _load(reader: AnyReader, path: Path, progress: bool, namespace: str | None) 
         q = arr(ODOM, 'quat', 4)
         vb = arr(ODOM, 'vel_b', 3)
         fl.odom = Series(times(ODOM), {'pos': arr(ODOM, 'pos', 3), 'quat': q,
-                                       'rpy': quat_to_rpy(q), 'vel_b': vb,
-                                       'vel_w': rotate(q, vb),
+                                       'rpy': euler_zyx_many(q), 'vel_b': vb,
+                                       'vel_w': quat_rotate_many(q, vb),
                                        'omega_b': arr(ODOM, 'omega_b', 3)})
     if TRAJECTORY_REF in buf:    # world / world: the twist is the world velocity
         fl.trajectory_ref = Series(times(TRAJECTORY_REF), {
             'pos': arr(TRAJECTORY_REF, 'pos', 3), 'vel': arr(TRAJECTORY_REF, 'vel_b', 3),
-            'yaw': quat_to_rpy(arr(TRAJECTORY_REF, 'quat', 4))[:, 2]})
+            'yaw': euler_zyx_many(arr(TRAJECTORY_REF, 'quat', 4))[:, 2]})
     if POSITION_REF in buf:
         fl.position_ref = Series(times(POSITION_REF), {
             'pos': arr(POSITION_REF, 'pos', 3),
-            'yaw': quat_to_rpy(arr(POSITION_REF, 'quat', 4))[:, 2]})
+            'yaw': euler_zyx_many(arr(POSITION_REF, 'quat', 4))[:, 2]})
     if ATTITUDE_CMD in buf:
         fl.attitude_cmd = Series(times(ATTITUDE_CMD),
-                                 {'rpy': quat_to_rpy(arr(ATTITUDE_CMD, 'quat', 4))})
+                                 {'rpy': euler_zyx_many(arr(ATTITUDE_CMD, 'quat', 4))})
     if MOTOR_CMD in buf:
         fl.motor_cmd = Series(times(MOTOR_CMD), {'v': arr(MOTOR_CMD, 'effort', 4)})
     if ROTOR_STATE in buf:

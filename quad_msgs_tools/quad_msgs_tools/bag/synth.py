@@ -8,7 +8,6 @@
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -17,6 +16,7 @@ from rosbags.interfaces import (Nodetype, Qos, QosDurability, QosHistory, QosLiv
                                 QosReliability, QosTime)
 
 from quad_msgs_tools.bag.record import BagWriter, jazzy_typestore
+from quad_plant.core.rotation import quat_from_euler
 
 _INF = QosTime(9223372036, 854775807)
 _NUMPY = {'float64': np.float64, 'float32': np.float32, 'int8': np.int8, 'uint8': np.uint8,
@@ -63,15 +63,6 @@ def default_msg(ts, typename: str, **fields: Any):
     return ts.types[typename](**values)
 
 
-def quat_from_euler(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    """ZYX Euler angles [rad] -> quaternion (w, x, y, z)."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
-
-
 class SyntheticBag:
     """Writes typed messages of the topic contract into a bag (under ``namespace``)."""
 
@@ -116,33 +107,27 @@ class SyntheticBag:
     def odom(self, t_ns: int, pos, rpy=(0.0, 0.0, 0.0), vel_b=(0.0, 0.0, 0.0),
              rel: str = 'odom', stamp_ns: int | None = None) -> bytes:
         """Odometry at bag time ``t_ns``, header stamp ``stamp_ns`` (default: ``t_ns``)."""
-        pose = self.msg('geometry_msgs/msg/PoseWithCovariance',
-                        pose=self._pose(pos, quat_from_euler(*rpy)),
-                        covariance=np.zeros(36))
-        lin = self.msg('geometry_msgs/msg/Vector3', x=float(vel_b[0]), y=float(vel_b[1]),
-                       z=float(vel_b[2]))
-        tw = self.msg('geometry_msgs/msg/TwistWithCovariance',
-                      twist=self.msg('geometry_msgs/msg/Twist', linear=lin),
-                      covariance=np.zeros(36))
-        m = self.msg('nav_msgs/msg/Odometry',
-                     header=self.header(t_ns if stamp_ns is None else stamp_ns),
-                     child_frame_id='base_link', pose=pose, twist=tw)
-        return self.write(rel, 'nav_msgs/msg/Odometry', t_ns, m)
+        return self._odometry(rel, t_ns, t_ns if stamp_ns is None else stamp_ns, 'base_link',
+                              pos, quat_from_euler(*rpy), vel_b)
 
     def trajectory_ref(self, t_ns: int, pos, vel_w=(0.0, 0.0, 0.0), yaw: float = 0.0,
                        rel: str = 'trajectory_ref') -> bytes:
         """trajectory_ref as navigation publishes it: Odometry, frame and child frame world
         (the twist is the world velocity), stamped at ``t_ns``."""
-        pose = self.msg('geometry_msgs/msg/PoseWithCovariance',
-                        pose=self._pose(pos, quat_from_euler(0.0, 0.0, yaw)),
+        return self._odometry(rel, t_ns, t_ns, 'world', pos, quat_from_euler(0.0, 0.0, yaw),
+                              vel_w)
+
+    def _odometry(self, rel: str, t_ns: int, stamp_ns: int, child_frame_id: str, pos,
+                  quat_wxyz, linear_m_s) -> bytes:
+        pose = self.msg('geometry_msgs/msg/PoseWithCovariance', pose=self._pose(pos, quat_wxyz),
                         covariance=np.zeros(36))
-        lin = self.msg('geometry_msgs/msg/Vector3', x=float(vel_w[0]), y=float(vel_w[1]),
-                       z=float(vel_w[2]))
+        lin = self.msg('geometry_msgs/msg/Vector3', x=float(linear_m_s[0]),
+                       y=float(linear_m_s[1]), z=float(linear_m_s[2]))
         tw = self.msg('geometry_msgs/msg/TwistWithCovariance',
                       twist=self.msg('geometry_msgs/msg/Twist', linear=lin),
                       covariance=np.zeros(36))
-        m = self.msg('nav_msgs/msg/Odometry', header=self.header(t_ns), child_frame_id='world',
-                     pose=pose, twist=tw)
+        m = self.msg('nav_msgs/msg/Odometry', header=self.header(stamp_ns),
+                     child_frame_id=child_frame_id, pose=pose, twist=tw)
         return self.write(rel, 'nav_msgs/msg/Odometry', t_ns, m)
 
     def pose(self, rel: str, t_ns: int, pos, yaw: float = 0.0,

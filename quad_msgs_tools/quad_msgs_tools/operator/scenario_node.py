@@ -262,23 +262,25 @@ class ScenarioNode(Node):
             yield
         return True
 
+    def _wait_subscriber(self, pub) -> Generator[None, None, str]:
+        """Wait (topic_timeout_s) for a subscriber of ``pub``: '' once matched, else why not."""
+        timeout_s = self._p['topic_timeout_s']
+        ok = yield from self._wait(lambda: pub.get_subscription_count() > 0, timeout_s)
+        return '' if ok else f'nobody subscribed to {pub.topic_name} within {timeout_s:g} s'
+
     def _op_goal(self, entry: Entry) -> Op:
-        ok = yield from self._wait(lambda: self._goal_pub.get_subscription_count() > 0,
-                                   self._p['topic_timeout_s'])
-        if not ok:
-            return False, (f'nobody subscribed to {self._goal_pub.topic_name} within '
-                           f'{self._p["topic_timeout_s"]:g} s')
+        why = yield from self._wait_subscriber(self._goal_pub)
+        if why:
+            return False, why
         g = entry.goal
         self._goal_pub.publish(pose_msg(self.get_clock().now().to_msg(), topics.WORLD_FRAME,
                                         g.x, g.y, g.z, g.yaw_rad))
         return True, f'published on {self._goal_pub.topic_name}'
 
     def _op_mission(self, entry: Entry) -> Op:
-        ok = yield from self._wait(lambda: self._wp_pub.get_subscription_count() > 0,
-                                   self._p['topic_timeout_s'])
-        if not ok:
-            return False, (f'nobody subscribed to {self._wp_pub.topic_name} within '
-                           f'{self._p["topic_timeout_s"]:g} s')
+        why = yield from self._wait_subscriber(self._wp_pub)
+        if why:
+            return False, why
         stamp = self.get_clock().now().to_msg()
         sent_wall = time.monotonic()
         self._wp_pub.publish(path_msg(stamp, topics.WORLD_FRAME, entry.points))

@@ -35,9 +35,10 @@ reset P <- G P G^T with G = blockdiag(I, I, I - [dtheta/2]x, I, I, 1).
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from quad_plant.core.rotation import (quat_exp, quat_multiply as quat_mul, quat_yaw as yaw_of,
+                                     rotation_matrix as quat_rot, skew)
 
 __all__ = ['N_NOMINAL', 'N_ERROR', 'quat_exp', 'quat_mul', 'quat_rot', 'skew', 'predict',
            'update', 'yaw_jacobian', 'range_jacobian', 'yaw_of']
@@ -53,46 +54,6 @@ FLUSH_BELOW = 1e-150       # covariance entries below this magnitude are set to 
 def _flush(p: np.ndarray) -> np.ndarray:
     p[np.abs(p) < FLUSH_BELOW] = 0.0
     return p
-
-
-def skew(v) -> np.ndarray:
-    """[v]x, (3, 3), with [v]x u = v x u."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def quat_mul(p, q) -> np.ndarray:
-    """Hamilton product p (x) q, [w, x, y, z]."""
-    pw, px, py, pz = p
-    qw, qx, qy, qz = q
-    return np.array([pw * qw - px * qx - py * qy - pz * qz,
-                     pw * qx + px * qw + py * qz - pz * qy,
-                     pw * qy - px * qz + py * qw + pz * qx,
-                     pw * qz + px * qy - py * qx + pz * qw])
-
-
-def quat_exp(theta) -> np.ndarray:
-    """Exp of a rotation vector (rad) as a unit quaternion [w, x, y, z]."""
-    th = np.asarray(theta, dtype=float)
-    a = math.sqrt(float(th @ th))
-    if a < 1e-12:
-        return np.array([1.0, 0.5 * th[0], 0.5 * th[1], 0.5 * th[2]]) / \
-            math.sqrt(1.0 + 0.25 * a * a)
-    s = math.sin(0.5 * a) / a
-    return np.array([math.cos(0.5 * a), s * th[0], s * th[1], s * th[2]])
-
-
-def quat_rot(q) -> np.ndarray:
-    """Rotation matrix of a quaternion (normalised here), (3, 3)."""
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([[1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-                     [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-                     [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)]])
-
-
-def yaw_of(q) -> float:
-    """ZYX yaw of a quaternion, rad."""
-    r = quat_rot(q)
-    return math.atan2(r[1, 0], r[0, 0])
 
 
 def predict(xn, p_cov, gyro_prev, gyro, accel, dt_s, noise_psd, gravity_m_s2):

@@ -35,6 +35,25 @@ def _rot(qw, qx, qy, qz, r):
 
 
 @nb.njit(**_JIT)
+def _add_block_product(out, src, blocks, rows, cols, right):
+    """out += E src (``right`` false) or out += src E^T (true), E the block-sparse 16 x 16
+    matrix of the 3 x 3 ``blocks`` at (rows[b], cols[b]); zero entries are skipped."""
+    for b in range(blocks.shape[0]):
+        r0 = rows[b]
+        c0 = cols[b]
+        for i in range(3):
+            for k in range(3):
+                e = blocks[b, i, k]
+                if e != 0.0:
+                    if right:
+                        for j in range(16):
+                            out[j, r0 + i] += src[j, c0 + k] * e
+                    else:
+                        for j in range(16):
+                            out[r0 + i, j] += e * src[c0 + k, j]
+
+
+@nb.njit(**_JIT)
 def _exp(tx, ty, tz):
     a = math.sqrt(tx * tx + ty * ty + tz * tz)
     if a < 1e-12:
@@ -118,25 +137,9 @@ def predict_inplace(xn, p_cov, gyro_prev, gyro, accel, dt, noise_psd, g):
             blocks[4, i, j] = -r[i, j] * dt
             blocks[5, i, j] = rd[j, i] - (1.0 if i == j else 0.0)
     a = p_cov.copy()
-    for b in range(7):
-        r0 = rows[b]
-        c0 = cols[b]
-        for i in range(3):
-            for k in range(3):
-                e = blocks[b, i, k]
-                if e != 0.0:
-                    for j in range(16):
-                        a[r0 + i, j] += e * p_cov[c0 + k, j]
+    _add_block_product(a, p_cov, blocks, rows, cols, False)     # A = P + E P
     pn = a.copy()
-    for b in range(7):
-        r0 = rows[b]
-        c0 = cols[b]
-        for i in range(3):
-            for k in range(3):
-                e = blocks[b, i, k]
-                if e != 0.0:
-                    for j in range(16):
-                        pn[j, r0 + i] += a[j, c0 + k] * e
+    _add_block_product(pn, a, blocks, rows, cols, True)         # P' = A + A E^T
     for i in range(16):
         if i < 3 or i > 5:
             pn[i, i] += noise_psd[i] * dt

@@ -34,6 +34,7 @@ import numpy as np
 
 from quad_navigation.core import eskf
 from quad_plant.core.params import VehicleParams
+from quad_plant.core.rotation import quat_yaw, wrap_angle
 from quad_plant.core.sensors import (HeightSample, ImuSample, PositionFix, SensorSuiteConfig)
 
 __all__ = ['Health', 'EstimatorConfig', 'NavEstimate', 'StateEstimator', 'chi2_gate']
@@ -51,24 +52,6 @@ class Health(str, enum.Enum):
 
 
 HEALTH_CODES = {Health.INITIALIZING: 0, Health.OK: 1, Health.STALE: 2, Health.DIVERGED: 3}
-
-
-def _yaw(q) -> float:
-    w, x, y, z = q
-    return math.atan2(2.0 * (x * y + w * z), w * w + x * x - y * y - z * z)
-
-
-def _yaw_row(q) -> Tuple[float, float, float]:
-    """eskf.yaw_jacobian from floats (unit quaternion)."""
-    w, x, y, z = q
-    r00 = 1.0 - 2.0 * (y * y + z * z)
-    r01 = 2.0 * (x * y - w * z)
-    r02 = 2.0 * (x * z + w * y)
-    r10 = 2.0 * (x * y + w * z)
-    r11 = 1.0 - 2.0 * (x * x + z * z)
-    r12 = 2.0 * (y * z - w * x)
-    den = r00 * r00 + r10 * r10
-    return 0.0, (r10 * r02 - r00 * r12) / den, (r00 * r11 - r10 * r01) / den
 
 
 def chi2_gate(dof: int, probability: float) -> float:
@@ -404,8 +387,8 @@ class StateEstimator:
         if fix.yaw_rad is not None:
             m = 4
             y, h, r = self._y4, self._h4, self._r4
-            y[3] = math.remainder(fix.yaw_rad - _yaw(hl[6:10]), 2.0 * math.pi)
-            h[3, 6:9] = _yaw_row(self.xn[6:10].tolist())
+            y[3] = wrap_angle(fix.yaw_rad - quat_yaw(hl[6:10]))
+            h[3, 6:9] = eskf.yaw_jacobian(self.xn[6:10])
             r[0:3, 0:3] = fix.covariance_m2
             r[3, 3] = fix.yaw_variance_rad2
         else:

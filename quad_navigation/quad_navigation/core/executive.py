@@ -20,6 +20,9 @@ from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from quad_msgs_tools.core.layers import LAYERS
+from quad_plant.core.rotation import wrap_angle
+
 __all__ = [
     'Mode',
     'Event',
@@ -94,8 +97,7 @@ class Action(str, enum.Enum):
     MOTORS_OFF = 'motors_off'
 
 
-#: Layer names used by layer_enables (the `<layer>/enable` topics).
-LAYERS = ('angle', 'height', 'position', 'navigation', 'looping')
+#: LAYERS (quad_msgs_tools.core.layers): the layer names of layer_enables
 
 #: Modes in which the vehicle is (or may be) in the air.
 AIRBORNE_MODES = (Mode.TAKE_OFF, Mode.POSITION, Mode.FLY_BY_WIRE, Mode.TRAJECTORY,
@@ -411,10 +413,6 @@ class SequencerOutput:
     changed: bool
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 class PositionSequencer:
     """Splits each request into HEIGHT -> XY -> YAW -> DONE (section 6.8).
 
@@ -491,7 +489,7 @@ class PositionSequencer:
                 self._state = SeqState.YAW
                 self._applied = tgt
         elif self._state is SeqState.YAW:
-            if abs(_wrap(tgt.yaw_rad - yaw_rad)) < th.yaw_done_rad:
+            if abs(wrap_angle(tgt.yaw_rad - yaw_rad)) < th.yaw_done_rad:
                 self._state = SeqState.DONE
         a = self._applied
         return SequencerOutput(position_ref_m=(a.x_m, a.y_m, a.z_m), yaw_ref_rad=a.yaw_rad,

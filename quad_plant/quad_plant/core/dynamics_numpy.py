@@ -7,6 +7,7 @@ check that both backends give the same trajectories.
 import numpy as np
 
 from . import layout as L
+from .rotation import rotation_matrix
 from .rotor import (ground_effect_factor, rotor_loads_pf, SLOPE_EVERY, SLOPE_GIVEN,  # noqa: I100
                     SLOPE_ONCE)
 
@@ -22,15 +23,6 @@ def clamp_voltages(u_v, u_max_v) -> np.ndarray:
     return np.minimum(u, u_max_v)
 
 
-def _rot(q):
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array([
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
-    ])
-
-
 def derivative(x, u, pf, v_warm, n_iter, tol, slopes=None, slope_mode=SLOPE_EVERY):
     """State derivative (MODEL_SPEC 3.2, 4.1).
 
@@ -44,7 +36,7 @@ def derivative(x, u, pf, v_warm, n_iter, tol, slopes=None, slope_mode=SLOPE_EVER
         slopes (4,) used.
     """
     p, v, q, w, om = x[0:3], x[3:6], x[6:10], x[10:13], x[13:17]
-    rot = _rot(q)
+    rot = rotation_matrix(q)
     pos = pf[L.ROTOR_POS:L.ROTOR_POS + 12].reshape(4, 3)
     spin = pf[L.SPIN:L.SPIN + 4]
     kscale = pf[L.K_SCALE:L.K_SCALE + 4]

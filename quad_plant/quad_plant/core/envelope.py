@@ -46,27 +46,29 @@ def check_state(position_m: Optional[Sequence[float]] = None,
         ValueError: naming what is out of bounds.
     """
     if position_m is not None:
-        p = [float(v) for v in position_m]
-        if not all(math.isfinite(v) for v in p):
-            raise ValueError('position is not finite')
+        p = _finite('position', position_m)
         if max(abs(v) for v in p) > bounds.position_m:
             raise ValueError(f'position {p} beyond the {bounds.position_m:g} m plausibility '
                              'bound')
     if velocity_m_s is not None:
-        v = [float(x) for x in velocity_m_s]
-        if not all(math.isfinite(x) for x in v):
-            raise ValueError('velocity is not finite')
+        v = _finite('velocity', velocity_m_s)
         speed = math.sqrt(sum(x * x for x in v))
         if speed > bounds.speed_m_s:
             raise ValueError(f'speed {speed:.3g} m/s beyond the {bounds.speed_m_s:g} m/s '
                              'plausibility bound')
     if rate_rad_s is not None:
-        w = [float(x) for x in rate_rad_s]
-        if not all(math.isfinite(x) for x in w):
-            raise ValueError('angular velocity is not finite')
+        w = _finite('angular velocity', rate_rad_s)
         if max(abs(x) for x in w) > bounds.rate_rad_s:
             raise ValueError(f'angular velocity {w} beyond the {bounds.rate_rad_s:g} rad/s '
                              'plausibility bound')
+
+
+def _finite(what: str, values: Sequence[float]) -> list[float]:
+    """``values`` as floats, or ValueError '<what> is not finite'."""
+    out = [float(v) for v in values]
+    if not all(math.isfinite(v) for v in out):
+        raise ValueError(f'{what} is not finite')
+    return out
 
 
 #: a state message stamped farther than this from the receiver's clock is not a current state

@@ -17,10 +17,11 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ['rotation_matrix', 'euler_zyx', 'euler_zyx_wxyz', 'quat_from_euler',
-           'quat_multiply', 'quat_conjugate', 'quat_normalize', 'quat_rotate',
+__all__ = ['rotation_matrix', 'euler_zyx', 'euler_zyx_wxyz', 'quat_from_euler', 'quat_yaw',
+           'quat_multiply', 'quat_conjugate', 'quat_normalize', 'quat_rotate', 'quat_exp', 'skew',
            'euler_rate_jacobian', 'wrap_angle', 'wrap_angles', 'tilt_angle', 'tilt_error_body',
-           'yaw_frame_to_world', 'world_to_yaw_frame', 'euler_zyx_many', 'quat_from_euler_many']
+           'yaw_frame_to_world', 'world_to_yaw_frame', 'euler_zyx_many', 'quat_from_euler_many',
+           'quat_rotate_many']
 
 
 def rotation_matrix(q: np.ndarray) -> np.ndarray:
@@ -57,6 +58,13 @@ def euler_zyx(q: np.ndarray) -> tuple[float, float, float]:
     return roll, pitch, yaw
 
 
+def quat_yaw(q: Sequence[float]) -> float:
+    """ZYX yaw psi = atan2(R21, R11) of a quaternion [w, x, y, z] [rad] (any norm)."""
+    w, x, y, z = (float(v) for v in q)
+    n2 = w * w + x * x + y * y + z * z
+    return math.atan2(2.0 * (x * y + w * z) / n2, 1.0 - 2.0 * (y * y + z * z) / n2)
+
+
 def quat_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
     """Quaternion of ZYX Euler angles, R = Rz(yaw) Ry(pitch) Rx(roll).
 
@@ -84,6 +92,23 @@ def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
         pw * qy - px * qz + py * qw + pz * qx,
         pw * qz + px * qy - py * qx + pz * qw,
     ])
+
+
+def quat_exp(theta: Sequence[float]) -> np.ndarray:
+    """Exp of a rotation vector theta [rad]: the unit quaternion [w, x, y, z] of a rotation by
+    |theta| about theta / |theta| (first-order form, renormalised, below 1e-12 rad)."""
+    th = np.asarray(theta, dtype=float)
+    a = math.sqrt(float(th @ th))
+    if a < 1e-12:
+        return np.array([1.0, 0.5 * th[0], 0.5 * th[1], 0.5 * th[2]]) / \
+            math.sqrt(1.0 + 0.25 * a * a)
+    s = math.sin(0.5 * a) / a
+    return np.array([math.cos(0.5 * a), s * th[0], s * th[1], s * th[2]])
+
+
+def skew(v: Sequence[float]) -> np.ndarray:
+    """The cross-product matrix [v]x, (3, 3), with [v]x u = v x u."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
@@ -184,14 +209,25 @@ def yaw_frame_to_world(v_yaw_xy, yaw_rad: float) -> np.ndarray:
     return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
 
 
-def euler_zyx_many(q_wxyz) -> np.ndarray:
-    """ZYX Euler angles (roll, pitch, yaw) of (N, 4) quaternions [w, x, y, z], (N, 3) [rad]."""
+def _scipy_rotations(q_wxyz):
+    """scipy Rotations of (N, 4) quaternions [w, x, y, z] and the mask of usable rows (finite,
+    nonzero norm); unusable rows stand in as the identity and are set to NaN by the callers."""
     from scipy.spatial.transform import Rotation  # noqa: PLC0415
     q = np.atleast_2d(np.asarray(q_wxyz, dtype=float))
-    if q.shape[0] == 0:
+    ok = np.all(np.isfinite(q), axis=1) & (np.linalg.norm(np.nan_to_num(q), axis=1) > 1e-12)
+    xyzw = np.where(ok[:, None], q[:, [1, 2, 3, 0]], [0.0, 0.0, 0.0, 1.0])
+    return Rotation.from_quat(xyzw), ok
+
+
+def euler_zyx_many(q_wxyz) -> np.ndarray:
+    """ZYX Euler angles (roll, pitch, yaw) of (N, 4) quaternions [w, x, y, z], (N, 3) [rad]
+    (NaN for a row that is not a rotation: a zero or non-finite quaternion)."""
+    if np.size(q_wxyz) == 0:
         return np.zeros((0, 3))
-    ypr = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_euler('ZYX')
-    return ypr[:, ::-1].copy()
+    rot, ok = _scipy_rotations(q_wxyz)
+    rpy = rot.as_euler('ZYX')[:, ::-1].copy()
+    rpy[~ok] = np.nan
+    return rpy
 
 
 def quat_from_euler_many(rpy_rad) -> np.ndarray:
@@ -202,3 +238,15 @@ def quat_from_euler_many(rpy_rad) -> np.ndarray:
         return np.zeros((0, 4))
     xyzw = Rotation.from_euler('ZYX', e[:, ::-1]).as_quat()
     return xyzw[:, [3, 0, 1, 2]].copy()
+
+
+def quat_rotate_many(q_wxyz, v_body) -> np.ndarray:
+    """(N, 3) body vectors rotated to the world frame by (N, 4) quaternions [w, x, y, z] (NaN
+    for a row whose quaternion is not a rotation)."""
+    v = np.asarray(v_body, dtype=float).reshape(-1, 3)
+    if np.size(q_wxyz) == 0:
+        return np.zeros((0, 3))
+    rot, ok = _scipy_rotations(q_wxyz)
+    out = rot.apply(v)
+    out[~ok] = np.nan
+    return out

@@ -68,6 +68,8 @@ from typing import List, Optional, Tuple
 
 import numpy as np
 
+from quad_plant.core.rotation import quat_from_euler, rotation_matrix, wrap_angle
+
 __all__ = ['STANDARD_GRAVITY_M_S2', 'ImuConfig', 'ImuSample', 'ImuModel', 'mean_specific_force',
            'PositionSensorConfig', 'PositionFix', 'PositionSensor', 'POSITION_PROFILES',
            'HeightSensorConfig', 'HeightSample', 'HeightSensor', 'HEIGHT_PROFILES',
@@ -115,23 +117,11 @@ def _nonneg(name: str, value, positive: bool = False) -> float:
     return float(value)
 
 
-def _rot_small(angles_rad) -> np.ndarray:
-    """Rotation matrix Rz(c) Ry(b) Rx(a) of three (small) angles (a, b, c)."""
-    a, b, c = angles_rad
-    ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), \
-        math.sin(c)
-    return np.array([[cc * cb, cc * sb * sa - sc * ca, cc * sb * ca + sc * sa],
-                     [sc * cb, sc * sb * sa + cc * ca, sc * sb * ca - cc * sa],
-                     [-sb, cb * sa, cb * ca]])
-
-
-def _quat_rot(q) -> np.ndarray:
-    w, x, y, z = q
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    w, x, y, z = w / n, x / n, y / n, z / n
-    return np.array([[1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-                     [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-                     [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)]])
+def _named_profile(kind: str, profiles: dict, name: str, overrides: dict):
+    """``profiles[name]`` with ``overrides`` replaced (ValueError naming the known profiles)."""
+    if name not in profiles:
+        raise ValueError(f'{kind} profile: must be one of {tuple(profiles)}, got {name!r}')
+    return replace(profiles[name], **overrides)
 
 
 class _Normals:
@@ -323,7 +313,7 @@ class ImuModel:
         mis = (np.array(c.misalignment_rad) if c.misalignment_rad is not None
                else c.misalignment_std_rad * init[6:9])
         self.misalignment_rad = mis
-        self.misalignment = _rot_small(mis).T
+        self.misalignment = rotation_matrix(quat_from_euler(*mis)).T   # Rz Ry Rx of the 3 angles
         self._m = tuple(self.misalignment.reshape(-1).tolist())
         self._sigma = np.concatenate([c.gyro_noise_std_rad_s, c.accel_noise_std_m_s2])
         self._walk = np.concatenate([np.full(3, c.gyro_bias_walk_rad_s_rt_s),
@@ -462,10 +452,7 @@ POSITION_PROFILES = {
 
 def position_profile(name: str, **overrides) -> PositionSensorConfig:
     """A named position-sensor profile ('mocap' or 'gnss'), with optional field overrides."""
-    if name not in POSITION_PROFILES:
-        raise ValueError(f'position profile: must be one of {tuple(POSITION_PROFILES)}, got '
-                         f'{name!r}')
-    return replace(POSITION_PROFILES[name], **overrides)
+    return _named_profile('position', POSITION_PROFILES, name, overrides)
 
 
 @dataclass(frozen=True)
@@ -523,8 +510,7 @@ class PositionSensor:
         p = np.asarray(position_m, dtype=float) + self._sigma * n[0:3]
         yaw = None
         if self._yaw_var is not None:
-            yaw = math.remainder(float(yaw_rad) + self.config.yaw_noise_std_rad * n[3],
-                                 2.0 * math.pi)
+            yaw = wrap_angle(float(yaw_rad) + self.config.yaw_noise_std_rad * n[3])
         return PositionFix(float(t_s), float(t_s) + lat, p, self._cov, yaw, self._yaw_var)
 
     def measurement_due(self, t_s: float) -> bool:
@@ -610,10 +596,7 @@ HEIGHT_PROFILES = {
 
 def height_profile(name: str, **overrides) -> HeightSensorConfig:
     """A named height-sensor profile ('baro' or 'range'), with optional field overrides."""
-    if name not in HEIGHT_PROFILES:
-        raise ValueError(f'height profile: must be one of {tuple(HEIGHT_PROFILES)}, got '
-                         f'{name!r}')
-    return replace(HEIGHT_PROFILES[name], **overrides)
+    return _named_profile('height', HEIGHT_PROFILES, name, overrides)
 
 
 @dataclass(frozen=True)
