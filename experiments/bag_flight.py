@@ -19,6 +19,8 @@ from typing import Any, List, Tuple
 
 import numpy as np
 
+from quad_control.core.batch import BatchLog
+
 HEIGHT_CODES = {'IDLE': 0, 'CHANGE': 1, 'SETTLE': 2, 'HOVER': 3}
 
 
@@ -43,13 +45,9 @@ class _Log:
     position_ref: np.ndarray
     height_state: np.ndarray
 
-    @property
-    def position_m(self) -> np.ndarray:
-        return self.state[:, 0:3]
-
-    @property
-    def velocity_m_s(self) -> np.ndarray:
-        return self.state[:, 3:6]
+    # the BatchLog views of the state: one definition (quad_control.core.batch)
+    position_m = BatchLog.position_m
+    velocity_m_s = BatchLog.velocity_m_s
 
 
 @dataclass

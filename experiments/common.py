@@ -160,6 +160,13 @@ def write_outputs(res: ExperimentResult, figures: Dict[str, Any]) -> int:
     return 0
 
 
+def experiment_main(run, figures) -> int:
+    """main() of an experiment or table module: run() it, write its figures(res) and tables
+    (:func:`write_outputs`); the exit code (1 if an acceptance check fails)."""
+    res = run()
+    return write_outputs(res, figures(res))
+
+
 def figure(nrows: int = 1, ncols: int = 1, **kw):
     import matplotlib
     matplotlib.use('Agg')
@@ -293,6 +300,18 @@ def settle_time(t: np.ndarray, err: np.ndarray, tol: float, t0: float) -> float:
     if bad[-1] == ee.size - 1:
         return math.nan
     return float(tt[bad[-1] + 1] - t0)
+
+
+def lqt_tracking_error(m, t0: float) -> np.ndarray:
+    """(N, 2) xy position minus the LQT reference over the LQT part of a planned mission: the
+    log samples from the mission start t0 to the handover to position hold, each against the
+    reference sample of its LQT step (m: a MissionRunner flown by e2_search_pattern.fly)."""
+    b = m.runner.log()
+    plan = m.missions[0][1]
+    j = window(b.t_s, t0, t0 + plan.handover_s)
+    ref = plan.lqt.reference
+    k = np.clip(np.round((b.t_s[j] - t0) / plan.lqt.ts_s).astype(int), 0, ref.shape[0] - 1)
+    return b.position_m[j, :2] - ref[k]
 
 
 def loop_metrics(blog, nlog, t_flip: float, home: Sequence[float]) -> Dict[str, float]:

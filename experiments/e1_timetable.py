@@ -27,17 +27,14 @@ if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from experiments.common import (Check, ExperimentResult, figure, legend_outside,  # noqa
                                 loop_metrics, os4, run_mission, settle_time, window,
-                                write_outputs, finish)
+                                experiment_main, finish)
+from quad_plant.core.rotation import wrap_angles  # noqa: E402
 
 LEGS = [(0.0, (0.0, 0.0, 5.0, 0.0)), (45.0, (0.0, 5.0, 5.0, math.pi / 2)),
         (70.0, (5.0, 0.0, 5.5, math.pi / 3)), (105.0, (0.0, 0.0, 5.0, 0.0))]
 T_FLIP_S = 130.0
 T_END_S = 150.0
 SETTLE_XY_M, SETTLE_Z_M, SETTLE_YAW_RAD = 0.1, 0.1, math.radians(2.0)
-
-
-def _wrap(a):
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
 @functools.lru_cache(maxsize=None)
@@ -83,12 +80,12 @@ def leg_metrics(m, k: int) -> Dict[str, float]:
     p = b.position_m
     e_xy = np.hypot(p[:, 0] - x, p[:, 1] - y)
     e_z = p[:, 2] - z
-    e_yaw = _wrap(b.euler_rad[:, 2] - yaw)
+    e_yaw = wrap_angles(b.euler_rad[:, 2] - yaw)
     ref = b.position_ref
     p_start = p[np.argmax(t >= t0)]
     # instants at which the applied references first move toward the target
     moved_xy = j & (np.hypot(ref[:, 0] - x, ref[:, 1] - y) < 1e-9)
-    moved_yaw = j & (np.abs(_wrap(ref[:, 3] - yaw)) < 1e-9)
+    moved_yaw = j & (np.abs(wrap_angles(ref[:, 3] - yaw)) < 1e-9)
     t_xy = float(t[moved_xy][0]) if moved_xy.any() else math.nan
     t_yaw = float(t[moved_yaw][0]) if moved_yaw.any() else math.nan
     hs = b.height_state
@@ -105,7 +102,7 @@ def leg_metrics(m, k: int) -> Dict[str, float]:
     pre_xy_motion = float(np.max(np.hypot(p[jj, 0] - p_start[0], p[jj, 1] - p_start[1]))) \
         if jj.any() else 0.0
     jy = j & (t < (t_yaw if math.isfinite(t_yaw) else t1))
-    pre_yaw_motion = float(np.degrees(np.max(np.abs(_wrap(
+    pre_yaw_motion = float(np.degrees(np.max(np.abs(wrap_angles(
         b.euler_rad[jy, 2] - b.euler_rad[np.argmax(t >= t0), 2]))))) if jy.any() else 0.0
     i_yaw = np.argmax(t >= t_yaw) if math.isfinite(t_yaw) else None
     err_all = np.maximum.reduce([e_xy / SETTLE_XY_M, np.abs(e_z) / SETTLE_Z_M,
@@ -255,8 +252,7 @@ def figures(res: ExperimentResult):
 
 
 def main() -> int:
-    res = run()
-    return write_outputs(res, figures(res))
+    return experiment_main(run, figures)
 
 
 if __name__ == '__main__':

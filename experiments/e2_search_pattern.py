@@ -29,8 +29,8 @@ import numpy as np
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from experiments.common import (SQUARE, Check, ExperimentResult, energy_deg2_s,  # noqa
-                                min_distance, os4, run_mission, saturated_fraction,
-                                tilt_cmd_deg, window, write_outputs)
+                                experiment_main, min_distance, os4, run_mission,
+                                saturated_fraction, tilt_cmd_deg, window)
 
 START_T_S = 1.0        # mission sent at 1 s (retried until the height automaton is in HOVER)
 WORKSPACE_LIMIT_M = 5.25   # Table 2 "max position": |x|, |y| <= 5.25 m ([PROP] reading)
@@ -318,8 +318,7 @@ def figures(res: ExperimentResult) -> Dict[str, object]:
 
 
 def main() -> int:
-    res = run()
-    return write_outputs(res, figures(res))
+    return experiment_main(run, figures)
 
 
 if __name__ == '__main__':

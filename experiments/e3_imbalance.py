@@ -25,7 +25,8 @@ import numpy as np
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from experiments.common import (  # noqa: E402
-    SQUARE, Check, ExperimentResult, saturated_fraction, tilt_cmd_deg, window, write_outputs)
+    SQUARE, Check, ExperimentResult, experiment_main, lqt_tracking_error, saturated_fraction,
+    tilt_cmd_deg, window)
 from experiments.e2_search_pattern import fly  # noqa: E402
 
 POSITION_HOLD_S = 5.0    # flown after the end of the LQT horizon
@@ -54,13 +55,10 @@ def case_metrics(m, t0: float, t1: float) -> Dict[str, float]:
     """Metrics of one case: tracking RMS over the LQT part (mission start to handover), the
     plateau before the handover, the end value after position hold, saturation."""
     b = m.runner.log()
-    plan = m.missions[0][1]
-    t_h = t0 + plan.handover_s
+    t_h = t0 + m.missions[0][1].handover_s
     j = window(b.t_s, t0, t_h)
-    ref = plan.lqt.reference
-    k = np.clip(np.round((b.t_s[j] - t0) / plan.lqt.ts_s).astype(int), 0, ref.shape[0] - 1)
     p = b.position_m[:, :2]
-    e = p[j] - ref[k]
+    e = lqt_tracking_error(m, t0)
     u = tilt_cmd_deg(b)
     # yaw 0 throughout: u_x = pitch_ref, u_y = -roll_ref
     u_x = u[:, 1]
@@ -158,8 +156,7 @@ def figures(res: ExperimentResult):
 
 
 def main() -> int:
-    res = run()
-    return write_outputs(res, figures(res))
+    return experiment_main(run, figures)
 
 
 if __name__ == '__main__':

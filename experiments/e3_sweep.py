@@ -29,7 +29,7 @@ import numpy as np
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from experiments.common import (Check, ExperimentResult, OUT_DIR, figure, finish,  # noqa: E402
-                                legend_outside, write_outputs)
+                                experiment_main, legend_outside)
 
 NAME = 'e3_sweep'
 FIGURE = 'E3 sweep (Fig. 15 as a curve)'
@@ -230,8 +230,7 @@ def figures(res: ExperimentResult = None):
 
 
 def main() -> int:
-    res = run()
-    status = write_outputs(res, figures(res))
+    status = experiment_main(run, figures)
     shutil.copy(DOCS_FIGURE, OUT_DIR / NAME / 'e3_sweep_docs.png')
     return status
 

@@ -20,8 +20,8 @@ import numpy as np
 
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from experiments.common import (Check, ExperimentResult, figure, finish,  # noqa
-                                legend_outside, loop_metrics, os4, run_mission, write_outputs)
+from experiments.common import (Check, ExperimentResult, experiment_main, figure,  # noqa
+                                finish, legend_outside, loop_metrics, os4, run_mission)
 
 T_FLIP_S = 8.0
 HOME = (0.0, 0.0, 5.0)
@@ -195,8 +195,7 @@ def figures(res: ExperimentResult):
 
 
 def main() -> int:
-    res = run()
-    return write_outputs(res, figures(res))
+    return experiment_main(run, figures)
 
 
 if __name__ == '__main__':

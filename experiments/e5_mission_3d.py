@@ -24,8 +24,8 @@ import numpy as np
 
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from experiments.common import (Check, ExperimentResult, electrical_energy_j, figure,  # noqa
-                                finish, os4, run_mission, window, write_outputs)
+from experiments.common import (Check, ExperimentResult, electrical_energy_j,  # noqa
+                                experiment_main, figure, finish, os4, run_mission, window)
 
 WAYPOINTS = np.array([[0.0, 0.0, 3.0], [4.0, 0.0, 5.0], [4.0, 4.0, 4.0]])
 T_REQUEST_S = 1.0
@@ -159,8 +159,7 @@ def figures(res: ExperimentResult) -> Dict[str, object]:
 
 
 def main() -> int:
-    res = run()
-    return write_outputs(res, figures(res))
+    return experiment_main(run, figures)
 
 
 if __name__ == '__main__':

@@ -22,7 +22,7 @@ import numpy as np
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from experiments.common import (Check, ExperimentResult, electrical_energy_j,  # noqa: E402
-                                figure, finish, window, write_outputs)
+                                experiment_main, figure, finish, window)
 from experiments.plots import plot_rotors, shade_states  # noqa: E402
 
 NAME = 'fig09_altitude_leg'
@@ -187,8 +187,7 @@ def figures(res=None):
 
 
 def main() -> int:
-    res = run()
-    return write_outputs(res, figures(res))
+    return experiment_main(run, figures)
 
 
 if __name__ == '__main__':

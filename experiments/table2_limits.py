@@ -12,7 +12,7 @@ from pathlib import Path
 
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from experiments.common import ExperimentResult, write_outputs  # noqa: E402
+from experiments.common import ExperimentResult, experiment_main  # noqa: E402
 
 NAME = 'table2_limits'
 FIGURE = 'Table 2'
@@ -52,8 +52,7 @@ def figures(res=None):
 
 
 def main() -> int:
-    res = run()
-    return write_outputs(res, figures(res))
+    return experiment_main(run, figures)
 
 
 if __name__ == '__main__':

@@ -24,8 +24,9 @@ import numpy as np
 
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from experiments.common import (Check, ExperimentResult, figure, finish,  # noqa: E402
-                                legend_outside, os4, progress_bar, write_outputs)
+from experiments.common import (Check, ExperimentResult, experiment_main,  # noqa: E402
+                                figure, finish, legend_outside, lqt_tracking_error, os4,
+                                progress_bar)
 
 NAME = 'table3_bryson'
 FIGURE = 'Table 3'
@@ -104,14 +105,7 @@ def e2_flights():
 
 
 def _plan_rms(m, t0: float) -> float:
-    from experiments.common import window
-    b = m.runner.log()
-    plan = m.missions[0][1]
-    t_h = t0 + plan.handover_s
-    j = window(b.t_s, t0, t_h)
-    ref = plan.lqt.reference
-    k = np.clip(np.round((b.t_s[j] - t0) / plan.lqt.ts_s).astype(int), 0, ref.shape[0] - 1)
-    return float(np.sqrt(np.mean(np.sum((b.position_m[j, :2] - ref[k]) ** 2, axis=1))))
+    return float(np.sqrt(np.mean(np.sum(lqt_tracking_error(m, t0) ** 2, axis=1))))
 
 
 def run() -> ExperimentResult:
@@ -218,8 +212,7 @@ def figures(res=None):
 
 
 def main() -> int:
-    res = run()
-    return write_outputs(res, figures(res))
+    return experiment_main(run, figures)
 
 
 if __name__ == '__main__':
