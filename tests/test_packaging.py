@@ -8,6 +8,7 @@ neither the standard library, a ROS package nor in MODULE_KEYS fails here until 
 import ast
 import configparser
 import os
+import re
 from pathlib import Path
 import runpy
 import sys
@@ -135,12 +136,16 @@ def _setup_kwargs(pkg: str, monkeypatch) -> dict:
     return seen
 
 
+#: a module's main(): written out, or made by quad_msgs_tools.node_utils.node_main
+_HAS_MAIN = re.compile(r'^(def main\(|main = node_main\()', re.M)
+
+
 def _main_modules(pkg: str) -> set[str]:
     """Dotted names of the package's modules that have a main() and a __main__ guard."""
     out = set()
     for path in (REPO / pkg / pkg).rglob('*.py'):
         text = path.read_text()
-        if '\ndef main(' in text and "if __name__ == '__main__':" in text:
+        if _HAS_MAIN.search(text) and "if __name__ == '__main__':" in text:
             out.add('.'.join(path.relative_to(REPO / pkg).with_suffix('').parts))
     return out - NOT_ENTRY_POINTS
 
@@ -155,7 +160,7 @@ def test_every_node_and_tool_has_an_installed_entry_point(pkg, monkeypatch):
         targets[module] = name
         assert func == 'main', line
         src = REPO / pkg / (module.replace('.', os.sep) + '.py')
-        assert src.is_file() and '\ndef main(' in src.read_text(), f'{line}: no {module}.main'
+        assert src.is_file() and _HAS_MAIN.search(src.read_text()), f'{line}: no {module}.main'
     assert _main_modules(pkg) - set(targets) == set(), f'{pkg}: modules without a console script'
 
 

@@ -32,21 +32,12 @@ import math
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
-import numpy as np
 from std_msgs.msg import String
 
 from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
-from quad_msgs_tools.convert import euler_from_quat, quat_from_msg, stamp_to_ns
+from quad_msgs_tools.convert import euler_from_quat
 from quad_msgs_tools.node_utils import Freshness, Param, node_main
-from quad_plant.core.envelope import check_stamp, check_state
-
-
-def world_velocity(msg: Odometry, q_wxyz) -> np.ndarray:
-    """The odom twist (base_link) rotated to the world frame [m/s]."""
-    from quad_plant.core.state import rotation_matrix
-    v = msg.twist.twist.linear
-    return rotation_matrix(q_wxyz) @ np.array([v.x, v.y, v.z])
 
 
 #: a trajectory_ref older than this (sim) is not followed: position_ref's z again [s]
@@ -108,20 +99,11 @@ class HeightControllerNode(LayerNode):
         return self.z_ref, 0.0
 
     def _on_odom(self, msg: Odometry) -> None:
-        try:
-            q = quat_from_msg(msg.pose.pose.orientation)
-            z = float(msg.pose.pose.position.z)
-            p = msg.pose.pose.position
-            v_w = world_velocity(msg, q)
-            check_state(position_m=(p.x, p.y, p.z), velocity_m_s=v_w)
-            check_stamp(stamp_to_ns(msg.header.stamp) * 1e-9, self.stamp_now_s())
-            vz = float(v_w[2])
-        except ValueError as exc:
-            self.refuse('odom', str(exc))
+        sample = self.odom_sample(msg)
+        if sample is None or not self.enabled:
             return
-        self.state_sample(self.odom_fresh, 'odom fresh again')
-        if not self.enabled:
-            return
+        q, (_, _, z), v_w = sample
+        vz = float(v_w[2])
         if self.z_ref is None:
             self.z_ref = z
         roll, pitch, _ = euler_from_quat(q)

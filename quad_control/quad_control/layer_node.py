@@ -18,13 +18,16 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
+import numpy as np
 from std_msgs.msg import Bool
 
 from quad_msgs_tools import qos, topics
-from quad_msgs_tools.convert import parse_pose
+from quad_msgs_tools.convert import parse_pose, quat_from_msg, stamp_to_ns
 from quad_msgs_tools.integrity import PublisherGuard
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
 from quad_msgs_tools.node_utils import ENVELOPE_PARAMS, envelope_from_params, Param
+from quad_plant.core.envelope import check_stamp, check_state
+from quad_plant.core.rotation import quat_rotate
 
 COMMON_PARAMS = [
     VEHICLE_FILE,
@@ -181,6 +184,24 @@ class LayerNode(ManagedNode):
         if not math.isfinite(yaw):
             raise ValueError('yaw is not finite')
         return x, y, z, yaw
+
+    def odom_sample(self, msg) -> tuple[np.ndarray, tuple[float, float, float], np.ndarray] | None:
+        """(q_wxyz, position_m, world velocity_m_s) of a plausible, current odom message, which
+        is then a sample of the layer's state stream (:meth:`state_sample`); None after
+        refusing it on /diagnostics (NaN, a bad quaternion, out of bounds, a stale stamp)."""
+        try:
+            q = quat_from_msg(msg.pose.pose.orientation)
+            p = msg.pose.pose.position
+            position = (float(p.x), float(p.y), float(p.z))
+            v = msg.twist.twist.linear
+            v_w = quat_rotate(q, (v.x, v.y, v.z))      # the twist is in base_link
+            check_state(position_m=position, velocity_m_s=v_w)
+            check_stamp(stamp_to_ns(msg.header.stamp) * 1e-9, self.stamp_now_s())
+        except ValueError as exc:
+            self.refuse('odom', str(exc))
+            return None
+        self.state_sample(self.odom_fresh, 'odom fresh again')
+        return q, position, v_w
 
     def position_ref_or_refuse(self, msg: PoseStamped
                                ) -> tuple[float, float, float, float] | None:

@@ -27,10 +27,8 @@ from nav_msgs.msg import Odometry
 
 from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
-from quad_msgs_tools.convert import (euler_from_quat, quat_from_euler, quat_from_msg,
-                                     quat_to_msg, stamp_to_ns)
+from quad_msgs_tools.convert import euler_from_quat, quat_from_euler, quat_to_msg
 from quad_msgs_tools.node_utils import Freshness, node_main
-from quad_plant.core.envelope import check_stamp, check_state
 
 
 class PositionControllerNode(LayerNode):
@@ -61,18 +59,10 @@ class PositionControllerNode(LayerNode):
         self._reset_filter = True
 
     def _on_odom(self, msg: Odometry) -> None:
-        try:
-            q = quat_from_msg(msg.pose.pose.orientation)
-            p = msg.pose.pose.position
-            check_state(position_m=(p.x, p.y, p.z))
-            check_stamp(stamp_to_ns(msg.header.stamp) * 1e-9, self.stamp_now_s())
-            x, y = float(p.x), float(p.y)
-        except ValueError as exc:
-            self.refuse('odom', str(exc))
+        sample = self.odom_sample(msg)
+        if sample is None or not self.enabled:
             return
-        self.state_sample(self.odom_fresh, 'odom fresh again')
-        if not self.enabled:
-            return
+        q, (x, y, _), _ = sample
         _, _, yaw = euler_from_quat(q)
         if self.ref is None:
             self.ref = (x, y, yaw)

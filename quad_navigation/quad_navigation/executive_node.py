@@ -90,11 +90,9 @@ from quad_navigation.core.executive_controller import (ExecutiveConfig, Executiv
                                                        VehicleSample)
 from quad_navigation.core.fly_by_wire import apply_deadband, FlyByWireConfig, StickInput
 from quad_navigation.core.supervision import Supervised
-from quad_navigation.node_common import attitude_cmd_msg, Freshness, parse_odom
+from quad_navigation.node_common import (attitude_cmd_msg, Freshness, parse_odom,
+                                         report_core_diag)
 from quad_navigation.supervisor import NodeSupervisor
-
-_LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
-           'ERROR': DiagnosticStatus.ERROR}
 
 _PARAMS = [
     VEHICLE_FILE,
@@ -321,12 +319,7 @@ class ExecutiveNode(ManagedNode):
                 self.supervisor.sent(topics.THRUST_CMD, stamp)
                 self.pub_thrust.publish(w)
             elif e.kind == 'diag':
-                level, name, message, values = e.value
-                if 'refused' in message:      # inputs may come at any rate
-                    self.diag.report_throttled(_LEVELS[level], message, name=name,
-                                               key=f'{name}:{message}', **values)
-                else:
-                    self.diag.report(_LEVELS[level], message, name=name, **values)
+                report_core_diag(self, e.value)
             elif e.kind == 'log':   # one call site per severity (rclpy requires it)
                 level, text = e.value
                 if level == 'info':

@@ -46,11 +46,9 @@ from quad_plant.core.envelope import check_stamp, check_state
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
 from quad_msgs_tools.node_utils import Param, node_main
 from quad_navigation.core.looping import LoopingConfig, LoopingController, tau1_with_lag
-from quad_navigation.node_common import OdomSample, parse_odom
+from quad_navigation.node_common import (OdomSample, parse_odom, publish_state,
+                                         report_core_diag)
 from quad_plant.core.rotation import rotation_matrix
-
-_LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
-           'ERROR': DiagnosticStatus.ERROR}
 
 _PARAMS = [
     VEHICLE_FILE,
@@ -112,7 +110,7 @@ class LoopingNode(ManagedNode):
                                f'(tau_m {tau_m * 1e3:.0f} ms), U_max {v.u_max_v:g} V')
 
     def activate(self) -> None:
-        self._publish_state(self.loop.state)
+        publish_state(self, 'looping', self.loop.state)
         if self.loop.enabled and self.imu_sub is None:
             self._subscribe_imu()
 
@@ -127,17 +125,12 @@ class LoopingNode(ManagedNode):
             self.destroy_subscription(self.imu_sub)
             self.imu_sub = None
 
-    def _publish_state(self, state: str) -> None:
-        self.pub_state.publish(String(data=state))
-        self.get_logger().info(f'looping state {state}')
-
     def _apply(self) -> None:
         for e in self.loop.drain():
             if e.kind == 'loop_state':
-                self._publish_state(e.value)
+                publish_state(self, 'looping', e.value)
             elif e.kind == 'diag':
-                level, name, message, values = e.value
-                self.diag.report(_LEVELS[level], message, name=name, **values)
+                report_core_diag(self, e.value)
             elif e.kind == 'log':
                 self.get_logger().warning(e.value[1])
 

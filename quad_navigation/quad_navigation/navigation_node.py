@@ -64,10 +64,8 @@ from quad_navigation.core.fly_by_wire import FlyByWireConfig
 from quad_navigation.core.mission import MissionVariant, prepare_mission
 from quad_navigation.core.navigation_controller import (MISSION_Z_CHOICES, NavigationConfig,
                                                         NavigationController)
-from quad_navigation.node_common import attitude_cmd_msg, Freshness, parse_odom
-
-_LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
-           'ERROR': DiagnosticStatus.ERROR}
+from quad_navigation.node_common import (attitude_cmd_msg, Freshness, parse_odom,
+                                         publish_state, report_core_diag)
 
 _PARAMS = [
     Param('variant', 'lqt', 'lqt: track the Ho-Cook plan; lqt_star: the straight legs',
@@ -138,23 +136,14 @@ class NavigationNode(ManagedNode):
         self.get_logger().info(f'navigation configured (variant {c["variant"]})')
 
     def activate(self) -> None:
-        self._publish_state(self.nav.state)
-
-    def _publish_state(self, state: str) -> None:
-        self.pub_state.publish(String(data=state))
-        self.get_logger().info(f'navigation state {state}')
+        publish_state(self, 'navigation', self.nav.state)
 
     def _apply(self) -> None:
         for e in self.nav.drain():
             if e.kind == 'nav_state':
-                self._publish_state(e.value)
+                publish_state(self, 'navigation', e.value)
             elif e.kind == 'diag':
-                level, name, message, values = e.value
-                if 'refused' in message:      # inputs may come at any rate
-                    self.diag.report_throttled(_LEVELS[level], message, name=name,
-                                               key=f'{name}:{message}', **values)
-                else:
-                    self.diag.report(_LEVELS[level], message, name=name, **values)
+                report_core_diag(self, e.value)
             elif e.kind == 'log':
                 self.get_logger().warning(e.value[1], throttle_duration_sec=1.0)
 

@@ -2,16 +2,20 @@
 
 - ``OdomSample``: the odom message as numpy (world position, world velocity, yaw, quaternion);
 - ``attitude_cmd_msg``: an attitude reference as geometry_msgs/QuaternionStamped;
-- ``Freshness`` (from quad_msgs_tools.node_utils): an input's age on the node's (sim) clock.
+- ``Freshness`` (from quad_msgs_tools.node_utils): an input's age on the node's (sim) clock;
+- ``report_core_diag`` / ``publish_state``: a core's 'diag' and state events as the nodes
+  put them out (/diagnostics, the latched ``<layer>/state`` topic and the log).
 
 Quaternions are [w, x, y, z] (body FLU -> world ENU); the reorder from geometry_msgs happens in
 quad_msgs_tools.convert, as everywhere else.
 """
 from dataclasses import dataclass
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import QuaternionStamped
 from nav_msgs.msg import Odometry
 import numpy as np
+from std_msgs.msg import String
 
 from quad_msgs_tools import topics
 from quad_msgs_tools.convert import (euler_from_quat, quat_from_euler, quat_from_msg,
@@ -70,3 +74,26 @@ def attitude_cmd_msg(stamp, roll_rad: float, pitch_rad: float,
     msg.header.frame_id = topics.WORLD_FRAME
     msg.quaternion = quat_to_msg(quat_from_euler(roll_rad, pitch_rad, yaw_rad))
     return msg
+
+
+#: the cores' level names -> diagnostic_msgs levels
+LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
+          'ERROR': DiagnosticStatus.ERROR}
+
+
+def report_core_diag(node, value) -> None:
+    """A core's ('diag', (level, name, message, values)) event on the node's /diagnostics;
+    refusals are throttled per name and message (inputs may come at any rate)."""
+    level, name, message, values = value
+    if 'refused' in message:
+        node.diag.report_throttled(LEVELS[level], message, name=name, key=f'{name}:{message}',
+                                   **values)
+    else:
+        node.diag.report(LEVELS[level], message, name=name, **values)
+
+
+def publish_state(node, layer: str, state: str) -> None:
+    """A layer's state on its latched ``<layer>/state`` publisher (``node.pub_state``) and the
+    log."""
+    node.pub_state.publish(String(data=state))
+    node.get_logger().info(f'{layer} state {state}')
