@@ -15,15 +15,15 @@ Figures are printed as a table; docs/benchmarks.md records them.
 import argparse
 import os
 from pathlib import Path
-import signal
 import sys
 import tempfile
 
 from diagnostic_msgs.msg import DiagnosticArray
-from domain_coordinator import domain_id
+
+from _common import node_processes, own_ros_domain, start_plant_and_layers
 
 from quad_msgs_tools import qos
-from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, RosProbe, node_argv
+from quad_msgs_tools.testing import RosProbe
 
 
 def _plant_status(diags) -> dict | None:
@@ -36,15 +36,8 @@ def _plant_status(diags) -> dict | None:
 
 
 def run_case(name, log_dir, seconds, plant_params, layers=(), layer_params=None):
-    procs = []
-    try:
-        argv = node_argv('quad_plant.plant_node', params_files=[CONFIG_DIR / 'plant.yaml'],
-                         params=plant_params, use_sim_time=False)
-        procs.append(NodeProcess(argv, log_dir / f'{name}_plant.log').start())
-        for layer in layers:
-            argv = node_argv(f'quad_control.{layer}_node', params_files=[CONFIG_DIR / 'control.yaml'],
-                             params={'enabled_at_start': True, **(layer_params or {})})
-            procs.append(NodeProcess(argv, log_dir / f'{name}_{layer}.log').start())
+    with node_processes() as procs:
+        start_plant_and_layers(procs, name, log_dir, plant_params, layers, layer_params)
         with RosProbe(f'bench_{name}') as probe:
             diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
             if not probe.spin_until(lambda: _plant_status(diags) is not None, 180.0):
@@ -54,18 +47,13 @@ def run_case(name, log_dir, seconds, plant_params, layers=(), layer_params=None)
             probe.spin_for(seconds)
             vals = _plant_status(diags)
         return vals
-    finally:
-        for p in reversed(procs):
-            p.stop(signal.SIGINT)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument('--seconds', type=float, default=15.0)
     args = ap.parse_args()
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    with domain_id() as d:  # a domain no other coordinated run uses
-        os.environ['ROS_DOMAIN_ID'] = str(d)
+    with own_ros_domain():
         return _bench(args)
 
 

@@ -19,12 +19,12 @@ import argparse
 import os
 from pathlib import Path
 import re
-import signal
 import tempfile
 import time
 
-from domain_coordinator import domain_id
 from nav_msgs.msg import Odometry
+
+from _common import node_processes, own_ros_domain, start_plant_and_layers
 
 from quad_msgs_tools import qos
 from quad_msgs_tools.live.client import FoxgloveClient
@@ -37,19 +37,10 @@ def _cpu_s(pid: int) -> float:
 
 
 def run_case(name: str, log_dir: Path, seconds: float, client: bool, plant: dict) -> dict:
-    procs = []
-    try:
-        argv = node_argv('quad_plant.plant_node', params_files=[CONFIG_DIR / 'plant.yaml'],
-                         use_sim_time=False, params={
-                             'initial.position_m': [0.0, 0.0, 1.0],
-                             'initial.rotors_at_hover': True, 'wait_for_first_command': True,
-                             **plant})
-        procs.append(NodeProcess(argv, log_dir / f'{name}_plant.log').start())
-        for layer in ('angle', 'height', 'position'):
-            argv = node_argv(f'quad_control.{layer}_node',
-                             params_files=[CONFIG_DIR / 'control.yaml'],
-                             params={'enabled_at_start': True})
-            procs.append(NodeProcess(argv, log_dir / f'{name}_{layer}.log').start())
+    with node_processes() as procs:
+        start_plant_and_layers(procs, name, log_dir, {
+            'initial.position_m': [0.0, 0.0, 1.0], 'initial.rotors_at_hover': True,
+            'wait_for_first_command': True, **plant})
         argv = node_argv('quad_msgs_tools.live_view_node',
                          params_files=[CONFIG_DIR / 'live_view.yaml'], params={'port': 0})
         lv = NodeProcess(argv, log_dir / f'{name}_live_view.log').start()
@@ -79,24 +70,19 @@ def run_case(name: str, log_dir: Path, seconds: float, client: bool, plant: dict
         return {'cpu_pct': 100 * (c1 - c0) / (w1 - w0), 'odom_hz': (n1 - n0) / (w1 - w0),
                 'pos_pct': 100 * (p1 - p0) / (w1 - w0),
                 'scene_hz': (s1 - s0) / (w1 - w0), 'load': os.getloadavg()[0]}
-    finally:
-        for p in reversed(procs):
-            p.stop(signal.SIGINT)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument('--seconds', type=float, default=15.0)
     args = ap.parse_args()
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    with domain_id() as d:
-        os.environ['ROS_DOMAIN_ID'] = str(d)
+    with own_ros_domain():
         log_dir = Path(tempfile.mkdtemp(prefix='bench_live_view_'))
         cases = [('no viewer, real time', False, {'real_time_factor': 1.0}),
                  ('1 viewer, real time', True, {'real_time_factor': 1.0}),
                  ('1 viewer, lockstep 3x', True, {'real_time_factor': 3.0, 'lockstep': True})]
-        print(f'| case | live_view CPU [% of a core] | position_controller CPU (for scale) | '
-              f'odom [Hz wall] | scene [Hz] | load avg (1 min) |')
+        print('| case | live_view CPU [% of a core] | position_controller CPU (for scale) | '
+              'odom [Hz wall] | scene [Hz] | load avg (1 min) |')
         print('|---|---|---|---|---|---|')
         for k, (name, client, plant) in enumerate(cases):
             r = run_case(f'case{k}', log_dir, args.seconds, client, plant)

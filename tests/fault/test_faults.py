@@ -282,6 +282,18 @@ def _set(msg, path, value):
     setattr(obj, last, value)
 
 
+def _one_field(msg_type, path):
+    """``maker(value)``: a maker of a fresh ``msg_type`` with the field at ``path`` (dotted) set
+    to ``value``, the rest left at its defaults."""
+    def maker(value):
+        def make():
+            m = msg_type()
+            _set(m, path, value)
+            return m
+        return make
+    return maker
+
+
 def _odom_like(g, **fields):
     """A plausible odom (hovering at 3 m, now) with ``fields`` set ('pose.pose.position.x':
     value); frame 'fuzz' so that the probe does not take it for the vehicle's."""
@@ -330,12 +342,7 @@ def _fuzz_messages(g):
             return m
         return make
 
-    def thrust(f):
-        def make():
-            m = WrenchStamped()
-            m.wrench.force.z = f
-            return m
-        return make
+    thrust = _one_field(WrenchStamped, 'wrench.force.z')
 
     def pose(x, y, z, frame=topics.WORLD_FRAME, qw=1.0):
         def make():
@@ -360,12 +367,7 @@ def _fuzz_messages(g):
         msg = build()             # built once: a probe building 5000 poses per send is slow
         return lambda: msg
 
-    def twist(vx):
-        def make():
-            m = TwistStamped()
-            m.twist.linear.x = vx
-            return m
-        return make
+    twist = _one_field(TwistStamped, 'twist.linear.x')
 
     def joy(axes, buttons):
         def make():

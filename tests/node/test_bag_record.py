@@ -24,12 +24,6 @@ DEEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=N_ODOM + 10,
                   reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 
-@pytest.fixture
-def probe():
-    with RosProbe('bag_record_probe') as p:
-        yield p
-
-
 def recorder(bag, node_logs, ros_env, **params) -> NodeProcess:
     base = {'bag_path': str(bag), 'flush_period_s': 0.2, 'discovery_period_s': 0.2,
             'diagnostics_period_s': 0.3}

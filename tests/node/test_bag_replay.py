@@ -15,7 +15,6 @@ import time
 
 from nav_msgs.msg import Odometry
 import numpy as np
-import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
@@ -23,16 +22,10 @@ from sensor_msgs.msg import JointState
 
 from quad_msgs_tools import qos
 from quad_msgs_tools.bag.synth import SyntheticBag
-from quad_msgs_tools.testing import NodeProcess, node_argv, RosProbe
+from quad_msgs_tools.testing import NodeProcess, node_argv
 
 RATE = 2.0
 N = 150
-
-
-@pytest.fixture
-def probe():
-    with RosProbe('bag_replay_probe') as p:
-        yield p
 
 
 def _bag(path):

@@ -13,16 +13,10 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 
 from quad_msgs_tools.bag.common import JOURNAL_NAME
-from quad_msgs_tools.testing import NodeProcess, node_argv, RosProbe
+from quad_msgs_tools.testing import NodeProcess, node_argv
 
 RATE_HZ = 100.0
 MAX_LOSS_S = 1.0
-
-
-@pytest.fixture
-def probe():
-    with RosProbe('bag_kill_probe') as p:
-        yield p
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])

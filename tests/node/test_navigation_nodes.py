@@ -24,6 +24,7 @@ Stated tolerances (docs/executive.md):
 - refusals (flip at 1 m, execute_mission with no plan, invalid goals, requests on the ground)
   answer success=false with a reason and leave the mode unchanged.
 """
+from contextlib import contextmanager
 import math
 import os
 import signal
@@ -38,6 +39,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, Joy
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
+
+from node_common import probe_beside
 
 from quad_msgs_tools import qos
 from quad_msgs_tools.convert import euler_from_quat, ns_to_stamp, pose_msg, quat_from_msg, \
@@ -248,70 +251,66 @@ def test_stale_odom_gives_last_resort_failsafe(node_logs, ros_env):
     """The executive alone: the probe owns /clock and odom, then stops odom."""
     exe = _start('executive', 'quad_navigation.executive_node', node_logs, ros_env,
                  ['navigation.yaml'])
-    try:
-        with RosProbe('stale_probe') as probe:
-            modes = probe.collect(String, '/quad/mode', qos.LATCHED)
-            thrust = probe.collect(WrenchStamped, '/quad/thrust_cmd', qos.COMMAND)
-            att = probe.collect(QuaternionStamped, '/quad/attitude_cmd', qos.COMMAND)
-            diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
-            clock = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)
-            odom = probe.node.create_publisher(Odometry, '/quad/odom', qos.SENSOR)
-            cli = probe.node.create_client(Trigger, '/quad/takeoff')
-            # stand-ins for the control layers the take-off guard looks for: their lifecycle
-            # get_state services answer 'active'
-            from lifecycle_msgs.srv import GetState
+    with probe_beside(exe, 'stale_probe') as probe:
+        modes = probe.collect(String, '/quad/mode', qos.LATCHED)
+        thrust = probe.collect(WrenchStamped, '/quad/thrust_cmd', qos.COMMAND)
+        att = probe.collect(QuaternionStamped, '/quad/attitude_cmd', qos.COMMAND)
+        diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+        clock = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)
+        odom = probe.node.create_publisher(Odometry, '/quad/odom', qos.SENSOR)
+        cli = probe.node.create_client(Trigger, '/quad/takeoff')
+        # stand-ins for the control layers the take-off guard looks for: their lifecycle
+        # get_state services answer 'active'
+        from lifecycle_msgs.srv import GetState
 
-            def active(_req, res):
-                res.current_state.id, res.current_state.label = 3, 'active'
-                return res
-            for layer in ('angle', 'height', 'position'):
-                probe.node.create_service(GetState, f'/quad/{layer}_controller/get_state',
-                                          active)
-            hs = probe.node.create_publisher(String, '/quad/height/state', qos.LATCHED)
-            hs.publish(String(data='IDLE'))
-            assert probe.wait_for_subscribers(odom, 60.0), exe.output()
-            assert probe.wait_for_subscribers(clock, 10.0)
-            t_ns = [1_000_000_000]
+        def active(_req, res):
+            res.current_state.id, res.current_state.label = 3, 'active'
+            return res
+        for layer in ('angle', 'height', 'position'):
+            probe.node.create_service(GetState, f'/quad/{layer}_controller/get_state',
+                                      active)
+        hs = probe.node.create_publisher(String, '/quad/height/state', qos.LATCHED)
+        hs.publish(String(data='IDLE'))
+        assert probe.wait_for_subscribers(odom, 60.0), exe.output()
+        assert probe.wait_for_subscribers(clock, 10.0)
+        t_ns = [1_000_000_000]
 
-            def run(seconds, with_odom):
-                for _ in range(int(seconds / 0.01)):
-                    t_ns[0] += 10_000_000
-                    clock.publish(Clock(clock=ns_to_stamp(t_ns[0])))
-                    if with_odom:
-                        m = Odometry()
-                        m.header.stamp = ns_to_stamp(t_ns[0])
-                        m.pose.pose.position.z = 0.0     # on the ground: starts LANDED
-                        m.pose.pose.orientation = quat_to_msg((1.0, 0.0, 0.0, 0.0))
-                        odom.publish(m)
-                    probe.spin_for(0.005)
-            run(0.5, True)
-            assert probe.spin_until(lambda: modes and modes[-1].data == 'LANDED', 10.0)
-            assert probe.spin_until(cli.service_is_ready, 20.0)
-            deadline = time.monotonic() + 20.0
-            while True:   # until the executive has seen the stand-ins' lifecycle states
-                fut = cli.call_async(Trigger.Request())
-                while not fut.done():
-                    run(0.05, True)
-                if fut.result().success or 'not active' not in fut.result().message or \
-                        time.monotonic() > deadline:
-                    break
-            assert fut.result().success, fut.result().message
-            run(0.3, True)
-            assert modes[-1].data == 'TAKE_OFF', [m.data for m in modes]
-            assert not thrust
-            run(0.6, False)
-            assert probe.spin_until(lambda: modes[-1].data == 'FAILSAFE:LAST_RESORT', 5.0), \
-                [m.data for m in modes]
-            run(0.3, False)
-            assert thrust and att
-            assert abs(thrust[-1].wrench.force.z - 0.9 * 0.53 * 9.806) < 1e-3
-            r, p, _ = euler_from_quat(quat_from_msg(att[-1].quaternion))
-            assert abs(r) < 1e-9 and abs(p) < 1e-9
-            assert any('publisher of last resort' in s.message for a in diags
-                       for s in a.status)
-    finally:
-        code = exe.stop()
-    assert code == 0, exe.output()
+        def run(seconds, with_odom):
+            for _ in range(int(seconds / 0.01)):
+                t_ns[0] += 10_000_000
+                clock.publish(Clock(clock=ns_to_stamp(t_ns[0])))
+                if with_odom:
+                    m = Odometry()
+                    m.header.stamp = ns_to_stamp(t_ns[0])
+                    m.pose.pose.position.z = 0.0     # on the ground: starts LANDED
+                    m.pose.pose.orientation = quat_to_msg((1.0, 0.0, 0.0, 0.0))
+                    odom.publish(m)
+                probe.spin_for(0.005)
+        run(0.5, True)
+        assert probe.spin_until(lambda: modes and modes[-1].data == 'LANDED', 10.0)
+        assert probe.spin_until(cli.service_is_ready, 20.0)
+        deadline = time.monotonic() + 20.0
+        while True:   # until the executive has seen the stand-ins' lifecycle states
+            fut = cli.call_async(Trigger.Request())
+            while not fut.done():
+                run(0.05, True)
+            if fut.result().success or 'not active' not in fut.result().message or \
+                    time.monotonic() > deadline:
+                break
+        assert fut.result().success, fut.result().message
+        run(0.3, True)
+        assert modes[-1].data == 'TAKE_OFF', [m.data for m in modes]
+        assert not thrust
+        run(0.6, False)
+        assert probe.spin_until(lambda: modes[-1].data == 'FAILSAFE:LAST_RESORT', 5.0), \
+            [m.data for m in modes]
+        run(0.3, False)
+        assert thrust and att
+        assert abs(thrust[-1].wrench.force.z - 0.9 * 0.53 * 9.806) < 1e-3
+        r, p, _ = euler_from_quat(quat_from_msg(att[-1].quaternion))
+        assert abs(r) < 1e-9 and abs(p) < 1e-9
+        assert any('publisher of last resort' in s.message for a in diags
+                   for s in a.status)
 
 
 class FakeVehicle:
@@ -327,6 +326,13 @@ class FakeVehicle:
         self.position = [0.0, 0.0, 2.0]
         self.vz = 0.0
         self.imu_stamps = []
+
+    def wait_for_node(self, proc, pub, states, first: str) -> None:
+        """The node under test (``proc``) is up: it subscribes to ``pub`` (60 s: its start on a
+        loaded machine) and to this odom (20 s), and its latched state is ``first`` (20 s)."""
+        assert self.probe.wait_for_subscribers(pub, 60.0), proc.output()
+        assert self.probe.wait_for_subscribers(self.odom, 20.0)
+        assert self.probe.spin_until(lambda: states and states[-1].data == first, 20.0)
 
     def run(self, seconds: float, imu: bool = False) -> None:
         for k in range(int(round(seconds / 0.002))):
@@ -351,142 +357,133 @@ class FakeVehicle:
             self.probe.spin_for(0.001)
 
 
-def test_navigation_node_plans_refuses_and_is_silent_when_disabled(node_logs, ros_env):
-    nav = _start('navigation', 'quad_navigation.navigation_node', node_logs, ros_env,
-                 ['navigation.yaml'])
-    try:
-        with RosProbe('nav_node_probe') as probe:
-            veh = FakeVehicle(probe)
-            n = probe.node
-            att = probe.collect(QuaternionStamped, '/quad/attitude_cmd', qos.COMMAND)
-            plans = probe.collect(Path, '/quad/planned_path', qos.LATCHED)
-            states = probe.collect(String, '/quad/navigation/state', qos.LATCHED)
-            diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
-            wp = n.create_publisher(Path, '/quad/waypoints', qos.COMMAND)
-            mode = n.create_publisher(String, '/quad/mode', qos.LATCHED)
-            enable = n.create_publisher(Bool, '/quad/navigation/enable', qos.LATCHED)
-            vel = n.create_publisher(TwistStamped, '/quad/velocity_ref', qos.COMMAND)
-            assert probe.wait_for_subscribers(wp, 60.0), nav.output()
-            assert probe.wait_for_subscribers(veh.odom, 20.0)
-            assert probe.spin_until(lambda: states and states[-1].data == 'IDLE', 20.0)
-            veh.run(0.2)
+@contextmanager
+def _alone_with_vehicle(name, node_logs, ros_env):
+    """quad_navigation's ``name`` node alone as a process, the probe beside it as its vehicle:
+    (process, probe, FakeVehicle); the node is stopped on leaving, exit code 0 (probe_beside)."""
+    proc = _start(name, f'quad_navigation.{name}_node', node_logs, ros_env, ['navigation.yaml'])
+    with probe_beside(proc, f'{name}_node_probe') as probe:
+        yield proc, probe, FakeVehicle(probe)
 
-            def path(points, frame='world'):
-                m = Path()
-                m.header.frame_id = frame
-                m.poses = [pose_msg(m.header.stamp, 'world', x, y, 2.0, 0.0) for x, y in points]
-                return m
-            refusals = lambda: [s.message for a in diags for s in a.status  # noqa: E731
-                                if 'waypoints refused' in s.message]
-            wp.publish(path([(1.0, math.nan)]))
-            wp.publish(path([(0.1 * i, 0.0) for i in range(1, 61)]))
-            wp.publish(path([(1.0, 1.0)], frame='base_link'))
-            wp.publish(path([(20.0, 0.0)]))
-            assert probe.spin_until(lambda: len(refusals()) >= 4, 20.0), refusals()
-            r = refusals()
-            assert any('NaN' in m for m in r) and any('max_points' in m for m in r) and \
-                any('frame_id' in m for m in r) and \
-                any('x=20 is above the envelope maximum 10' in m for m in r), r
-            assert states[-1].data == 'REFUSED' and not plans
-            wp.publish(path([(2.0, 0.0), (2.0, 2.0)]))
-            assert probe.spin_until(lambda: plans and states[-1].data == 'PLANNED', 20.0)
-            first, last = plans[-1].poses[0].pose.position, plans[-1].poses[-1].pose.position
-            assert math.hypot(first.x, first.y) < 1e-9      # current position prepended
-            assert math.hypot(last.x - 2.0, last.y - 2.0) < 1e-9 and abs(last.z - 2.0) < 1e-9
-            # a mode alone, or an enable alone, gives no attitude_cmd
-            mode.publish(String(data='TRAJECTORY'))
-            veh.run(0.3)
-            assert not att
-            mode.publish(String(data='POSITION:DONE'))
-            enable.publish(Bool(data=True))
-            veh.run(0.3)
-            assert not att
-            mode.publish(String(data='TRAJECTORY'))
-            veh.run(0.5)
-            assert len(att) > 20 and states[-1].data == 'TRACKING', (len(att), states[-1])
-            for m in att:
-                r_, p_, _ = euler_from_quat(quat_from_msg(m.quaternion))
-                assert abs(r_) <= math.radians(8.0) + 1e-9 and abs(p_) <= math.radians(8.0) + 1e-9
-            # leaving TRAJECTORY cancels the mission
-            mode.publish(String(data='POSITION:HOLD'))
-            veh.run(0.2)
-            assert states[-1].data == 'IDLE'
-            k = len(att)
-            veh.run(0.3)
-            assert len(att) == k
-            # fly-by-wire velocity loop: pitch = K_v (v_ref - v) + feed-forward, within 8 deg
-            mode.publish(String(data='FLY_BY_WIRE:ACTIVE'))
-            tw = TwistStamped()
-            tw.twist.linear.x = 0.5
-            veh.run(0.1)
-            for _ in range(10):
-                tw.header.stamp = ns_to_stamp(veh.t_ns)
-                vel.publish(tw)
-                veh.run(0.02)
-            _, pitch, _ = euler_from_quat(quat_from_msg(att[-1].quaternion))
-            # K_v e plus the drag feed-forward atan(d v_ref / g) (docs/navigation.md)
-            assert abs(pitch - (0.15 * 0.5 + math.atan(0.1505 * 0.5 / 9.806))) < 1e-6, pitch
-            enable.publish(Bool(data=False))
-            veh.run(0.2)
-            k = len(att)
-            veh.run(0.3)
-            assert len(att) == k
-    finally:
-        code = nav.stop()
-    assert code == 0, nav.output()
+
+def test_navigation_node_plans_refuses_and_is_silent_when_disabled(node_logs, ros_env):
+    with _alone_with_vehicle('navigation', node_logs, ros_env) as (nav, probe, veh):
+        n = probe.node
+        att = probe.collect(QuaternionStamped, '/quad/attitude_cmd', qos.COMMAND)
+        plans = probe.collect(Path, '/quad/planned_path', qos.LATCHED)
+        states = probe.collect(String, '/quad/navigation/state', qos.LATCHED)
+        diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+        wp = n.create_publisher(Path, '/quad/waypoints', qos.COMMAND)
+        mode = n.create_publisher(String, '/quad/mode', qos.LATCHED)
+        enable = n.create_publisher(Bool, '/quad/navigation/enable', qos.LATCHED)
+        vel = n.create_publisher(TwistStamped, '/quad/velocity_ref', qos.COMMAND)
+        veh.wait_for_node(nav, wp, states, 'IDLE')
+        veh.run(0.2)
+
+        def path(points, frame='world'):
+            m = Path()
+            m.header.frame_id = frame
+            m.poses = [pose_msg(m.header.stamp, 'world', x, y, 2.0, 0.0) for x, y in points]
+            return m
+        refusals = lambda: [s.message for a in diags for s in a.status  # noqa: E731
+                            if 'waypoints refused' in s.message]
+        wp.publish(path([(1.0, math.nan)]))
+        wp.publish(path([(0.1 * i, 0.0) for i in range(1, 61)]))
+        wp.publish(path([(1.0, 1.0)], frame='base_link'))
+        wp.publish(path([(20.0, 0.0)]))
+        assert probe.spin_until(lambda: len(refusals()) >= 4, 20.0), refusals()
+        r = refusals()
+        assert any('NaN' in m for m in r) and any('max_points' in m for m in r) and \
+            any('frame_id' in m for m in r) and \
+            any('x=20 is above the envelope maximum 10' in m for m in r), r
+        assert states[-1].data == 'REFUSED' and not plans
+        wp.publish(path([(2.0, 0.0), (2.0, 2.0)]))
+        assert probe.spin_until(lambda: plans and states[-1].data == 'PLANNED', 20.0)
+        first, last = plans[-1].poses[0].pose.position, plans[-1].poses[-1].pose.position
+        assert math.hypot(first.x, first.y) < 1e-9      # current position prepended
+        assert math.hypot(last.x - 2.0, last.y - 2.0) < 1e-9 and abs(last.z - 2.0) < 1e-9
+        # a mode alone, or an enable alone, gives no attitude_cmd
+        mode.publish(String(data='TRAJECTORY'))
+        veh.run(0.3)
+        assert not att
+        mode.publish(String(data='POSITION:DONE'))
+        enable.publish(Bool(data=True))
+        veh.run(0.3)
+        assert not att
+        mode.publish(String(data='TRAJECTORY'))
+        veh.run(0.5)
+        assert len(att) > 20 and states[-1].data == 'TRACKING', (len(att), states[-1])
+        for m in att:
+            r_, p_, _ = euler_from_quat(quat_from_msg(m.quaternion))
+            assert abs(r_) <= math.radians(8.0) + 1e-9 and abs(p_) <= math.radians(8.0) + 1e-9
+        # leaving TRAJECTORY cancels the mission
+        mode.publish(String(data='POSITION:HOLD'))
+        veh.run(0.2)
+        assert states[-1].data == 'IDLE'
+        k = len(att)
+        veh.run(0.3)
+        assert len(att) == k
+        # fly-by-wire velocity loop: pitch = K_v (v_ref - v) + feed-forward, within 8 deg
+        mode.publish(String(data='FLY_BY_WIRE:ACTIVE'))
+        tw = TwistStamped()
+        tw.twist.linear.x = 0.5
+        veh.run(0.1)
+        for _ in range(10):
+            tw.header.stamp = ns_to_stamp(veh.t_ns)
+            vel.publish(tw)
+            veh.run(0.02)
+        _, pitch, _ = euler_from_quat(quat_from_msg(att[-1].quaternion))
+        # K_v e plus the drag feed-forward atan(d v_ref / g) (docs/navigation.md)
+        assert abs(pitch - (0.15 * 0.5 + math.atan(0.1505 * 0.5 / 9.806))) < 1e-6, pitch
+        enable.publish(Bool(data=False))
+        veh.run(0.2)
+        k = len(att)
+        veh.run(0.3)
+        assert len(att) == k
 
 
 def test_looping_node_guards_and_imu_subscription(node_logs, ros_env):
-    loop = _start('looping', 'quad_navigation.looping_node', node_logs, ros_env,
-                  ['navigation.yaml'])
-    try:
-        with RosProbe('loop_node_probe') as probe:
-            veh = FakeVehicle(probe)
-            n = probe.node
-            motor = probe.collect(JointState, '/quad/motor_cmd', qos.COMMAND)
-            states = probe.collect(String, '/quad/looping/state', qos.LATCHED)
-            enable = n.create_publisher(Bool, '/quad/looping/enable', qos.LATCHED)
-            hs = n.create_publisher(String, '/quad/height/state', qos.LATCHED)
-            assert probe.wait_for_subscribers(enable, 60.0), loop.output()
-            assert probe.wait_for_subscribers(veh.odom, 20.0)
-            assert probe.spin_until(lambda: states and states[-1].data == 'DORMANT', 20.0)
-            hs.publish(String(data='HOVER'))
-            veh.run(0.1)
-            assert n.count_subscribers('/quad/imu') == 0
-            # low altitude: refused with the reason, no motor command
-            enable.publish(Bool(data=True))
-            assert probe.spin_until(lambda: n.count_subscribers('/quad/imu') == 1, 20.0)
-            veh.run(0.1, imu=True)
-            assert probe.spin_until(lambda: states[-1].data.startswith('REFUSED'), 5.0)
-            assert 'safe altitude' in states[-1].data and not motor, states[-1].data
-            enable.publish(Bool(data=False))
-            assert probe.spin_until(lambda: n.count_subscribers('/quad/imu') == 0, 20.0)
-            assert probe.spin_until(lambda: states[-1].data == 'DORMANT', 5.0)
-            # at 5 m hovering: LIFT_OFF at U_max, stamped with the imu frame; SPIN at 2.6 m/s
-            veh.position = [0.0, 0.0, 5.0]
-            veh.run(0.1)
-            enable.publish(Bool(data=True))
-            assert probe.spin_until(lambda: n.count_subscribers('/quad/imu') == 1, 20.0)
-            veh.run(0.1, imu=True)
-            assert probe.spin_until(lambda: motor and states[-1].data == 'LIFT_OFF', 5.0), \
-                [s.data for s in states]
-            assert list(motor[-1].effort) == [12.0] * 4
-            assert stamp_to_ns(motor[-1].header.stamp) in veh.imu_stamps
-            veh.vz = 3.0
-            veh.run(0.03, imu=True)
-            assert probe.spin_until(lambda: states[-1].data in ('SPIN', 'SPINNING'), 5.0)
-            assert [s.data for s in states].count('SPIN') == 1
-            assert any(list(m.effort) == [0.0, 0.0, 12.0, 12.0] for m in motor)
-            # disabled mid-flip: silence at once, DORMANT, imu unsubscribed
-            enable.publish(Bool(data=False))
-            assert probe.spin_until(lambda: states[-1].data == 'DORMANT', 5.0)
-            k = len(motor)
-            veh.run(0.1, imu=True)
-            assert len(motor) == k
-            assert probe.spin_until(lambda: n.count_subscribers('/quad/imu') == 0, 20.0)
-    finally:
-        code = loop.stop()
-    assert code == 0, loop.output()
+    with _alone_with_vehicle('looping', node_logs, ros_env) as (loop, probe, veh):
+        n = probe.node
+        motor = probe.collect(JointState, '/quad/motor_cmd', qos.COMMAND)
+        states = probe.collect(String, '/quad/looping/state', qos.LATCHED)
+        enable = n.create_publisher(Bool, '/quad/looping/enable', qos.LATCHED)
+        hs = n.create_publisher(String, '/quad/height/state', qos.LATCHED)
+        veh.wait_for_node(loop, enable, states, 'DORMANT')
+        hs.publish(String(data='HOVER'))
+        veh.run(0.1)
+        assert n.count_subscribers('/quad/imu') == 0
+        # low altitude: refused with the reason, no motor command
+        enable.publish(Bool(data=True))
+        assert probe.spin_until(lambda: n.count_subscribers('/quad/imu') == 1, 20.0)
+        veh.run(0.1, imu=True)
+        assert probe.spin_until(lambda: states[-1].data.startswith('REFUSED'), 5.0)
+        assert 'safe altitude' in states[-1].data and not motor, states[-1].data
+        enable.publish(Bool(data=False))
+        assert probe.spin_until(lambda: n.count_subscribers('/quad/imu') == 0, 20.0)
+        assert probe.spin_until(lambda: states[-1].data == 'DORMANT', 5.0)
+        # at 5 m hovering: LIFT_OFF at U_max, stamped with the imu frame; SPIN at 2.6 m/s
+        veh.position = [0.0, 0.0, 5.0]
+        veh.run(0.1)
+        enable.publish(Bool(data=True))
+        assert probe.spin_until(lambda: n.count_subscribers('/quad/imu') == 1, 20.0)
+        veh.run(0.1, imu=True)
+        assert probe.spin_until(lambda: motor and states[-1].data == 'LIFT_OFF', 5.0), \
+            [s.data for s in states]
+        assert list(motor[-1].effort) == [12.0] * 4
+        assert stamp_to_ns(motor[-1].header.stamp) in veh.imu_stamps
+        veh.vz = 3.0
+        veh.run(0.03, imu=True)
+        assert probe.spin_until(lambda: states[-1].data in ('SPIN', 'SPINNING'), 5.0)
+        assert [s.data for s in states].count('SPIN') == 1
+        assert any(list(m.effort) == [0.0, 0.0, 12.0, 12.0] for m in motor)
+        # disabled mid-flip: silence at once, DORMANT, imu unsubscribed
+        enable.publish(Bool(data=False))
+        assert probe.spin_until(lambda: states[-1].data == 'DORMANT', 5.0)
+        k = len(motor)
+        veh.run(0.1, imu=True)
+        assert len(motor) == k
+        assert probe.spin_until(lambda: n.count_subscribers('/quad/imu') == 0, 20.0)
 
 
 # -- the full graph: last in the module, so the single-node tests above never share the

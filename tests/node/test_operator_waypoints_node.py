@@ -22,6 +22,23 @@ def _run(module, extra, ros_env, params=None, timeout=30):
                           stdin=subprocess.DEVNULL)
 
 
+def _published(module, extra, msg_type, topic, node_logs, ros_env) -> list:
+    """What the one-shot publisher ``module`` publishes on ``topic`` to a probe subscribed before
+    it starts: the node publishes and exits by itself (20 s), stopped by its PID in any case,
+    with exit code 0."""
+    name = module.rpartition('.')[2].removesuffix('_node')
+    argv = node_argv(module, params_files=[PARAMS_FILE], use_sim_time=False, extra=extra)
+    with RosProbe(f'{name}_probe') as probe:
+        got = probe.collect(msg_type, topic, qos.COMMAND)
+        proc = NodeProcess(argv, node_logs / f'{name}.log', env=ros_env).start()
+        try:
+            assert probe.spin_until(lambda: got and not proc.alive(), 20.0), proc.output()
+        finally:
+            code = proc.stop()
+    assert code == 0, proc.output()
+    return got
+
+
 BAD_FILES = {
     'nan.yaml': ('waypoints:\n  - [0, 0, 5]\n  - [1, .nan, 5]\n',
                  r'nan.yaml: point 2 (line 3): y=nan is not a finite number'),
@@ -61,16 +78,7 @@ def test_invalid_goal_and_points_arguments(ros_env):
 def test_valid_csv_file_publishes_the_path(tmp_path, node_logs, ros_env):
     f = tmp_path / 'mission.csv'
     f.write_text('# E2\nx,y,z,yaw_deg\n0,0,5,0\n5,0,5,90\n5,5,5,180\n0,5,5,-90\n')
-    argv = node_argv(WAYPOINTS, params_files=[PARAMS_FILE], use_sim_time=False,
-                     extra=['--file', str(f)])
-    with RosProbe('wp_probe') as probe:
-        paths = probe.collect(Path, '/quad/waypoints', qos.COMMAND)
-        proc = NodeProcess(argv, node_logs / 'waypoints.log', env=ros_env).start()
-        try:
-            assert probe.spin_until(lambda: paths and not proc.alive(), 20.0), proc.output()
-        finally:
-            code = proc.stop()
-    assert code == 0, proc.output()
+    paths = _published(WAYPOINTS, ['--file', str(f)], Path, '/quad/waypoints', node_logs, ros_env)
     assert len(paths) == 1
     msg = paths[0]
     assert msg.header.frame_id == 'world'
@@ -83,16 +91,8 @@ def test_valid_csv_file_publishes_the_path(tmp_path, node_logs, ros_env):
 
 
 def test_goal_cli_publishes_the_pose(node_logs, ros_env):
-    argv = node_argv(GOAL, params_files=[PARAMS_FILE], use_sim_time=False,
-                     extra=['--x', '1', '--y', '-2', '--z', '3', '--yaw-deg', '90'])
-    with RosProbe('goal_probe') as probe:
-        goals = probe.collect(PoseStamped, '/quad/goal_pose', qos.COMMAND)
-        proc = NodeProcess(argv, node_logs / 'goal.log', env=ros_env).start()
-        try:
-            assert probe.spin_until(lambda: goals and not proc.alive(), 20.0), proc.output()
-        finally:
-            code = proc.stop()
-    assert code == 0, proc.output()
+    goals = _published(GOAL, ['--x', '1', '--y', '-2', '--z', '3', '--yaw-deg', '90'],
+                       PoseStamped, '/quad/goal_pose', node_logs, ros_env)
     assert len(goals) == 1
     assert parse_pose(goals[0]) == pytest.approx((1.0, -2.0, 3.0, math.pi / 2))
 

@@ -8,12 +8,13 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
+
+from node_common import stopped_cleanly
 
 from quad_msgs_tools import qos
 from quad_msgs_tools.convert import motor_cmd_msg, stamp_to_ns
-from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, RosProbe, node_argv
+from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, node_argv
 from quad_plant.core.params import os4_params
 from quad_plant.core.trim import hover_trim
 
@@ -32,14 +33,9 @@ def _plant(node_logs, ros_env, **params) -> NodeProcess:
     return NodeProcess(argv, node_logs / 'plant_sim.log', env=ros_env).start()
 
 
-@pytest.fixture
-def probe():
-    with RosProbe('plant_probe') as p:
-        yield p
-
-
-def _trim_responder(probe, voltages=None, topic='imu'):
-    """Answer every imu (or odom) message with a motor command stamped with its stamp."""
+def _trim_responder(probe, plant, voltages=None, topic='imu'):
+    """Answer every imu (or odom) message with a motor command stamped with its stamp; returns
+    once the plant subscribes to the commands (180 s: its start on a loaded machine)."""
     pub = probe.node.create_publisher(JointState, '/quad/motor_cmd', qos.COMMAND)
     state = {'u': [U_HOVER] * 4 if voltages is None else voltages, 'on': True}
 
@@ -48,6 +44,7 @@ def _trim_responder(probe, voltages=None, topic='imu'):
             pub.publish(motor_cmd_msg(msg.header.stamp, state['u']))
     probe.node.create_subscription(Imu if topic == 'imu' else Odometry, f'/quad/{topic}',
                                    on_state, qos.SENSOR)
+    assert probe.wait_for_subscribers(pub, 180.0), plant.output()
     return pub, state
 
 
@@ -75,12 +72,11 @@ def test_rates_sim_time_and_hover(probe, node_logs, ros_env):
     # otherwise cut the motors, and the test is about the schedule, not the timeout
     plant = _plant(node_logs, ros_env, real_time_factor=RTF, diagnostics_period_s=0.5,
                    command_timeout_s=10.0)
-    try:
+    with stopped_cleanly(plant, signal.SIGINT):
         odom = probe.collect(Odometry, '/quad/odom', qos.SENSOR)
         diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
         # the trim answered at 100 Hz keeps this probe light (no 2.5 kHz imu subscription here)
-        pub, _ = _trim_responder(probe, topic='odom')
-        assert probe.wait_for_subscribers(pub, 180.0), plant.output()
+        _trim_responder(probe, plant, topic='odom')
         assert probe.spin_until(lambda: len(_plant_status(diags)) >= 2, 60.0), plant.output()
         first = _plant_status(diags)[-1]
         w0 = time.monotonic()
@@ -108,19 +104,15 @@ def test_rates_sim_time_and_hover(probe, node_logs, ros_env):
         # trim voltages from the hover trim hold the altitude in open loop for a few seconds
         assert abs(odom[-1].pose.pose.position.z - 2.0) < 0.1, odom[-1].pose.pose.position.z
         assert plant.alive()
-    finally:
-        code = plant.stop(signal.SIGINT)
-    assert code == 0, plant.output()
 
 
 def test_bad_commands_refused_and_timeout_cuts_motors(probe, node_logs, ros_env):
     plant = _plant(node_logs, ros_env, real_time_factor=1.0, command_timeout_s=0.2)
-    try:
+    with stopped_cleanly(plant, signal.SIGTERM):
         diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
         odom = probe.collect(Odometry, '/quad/odom', qos.SENSOR)
         rotor = probe.collect(JointState, '/quad/rotor_state', qos.SENSOR)
-        pub, state = _trim_responder(probe)
-        assert probe.wait_for_subscribers(pub, 180.0), plant.output()
+        pub, state = _trim_responder(probe, plant)
         assert probe.spin_until(lambda: len(odom) > 20, 30.0), plant.output()
         stamp = odom[-1].header.stamp
         bad = [
@@ -165,17 +157,13 @@ def test_bad_commands_refused_and_timeout_cuts_motors(probe, node_logs, ros_env)
         assert probe.spin_until(lambda: any(
             kv.key == 'clamped' and int(kv.value) >= 1
             for arr in diags for s in arr.status for kv in s.values), 5.0)
-    finally:
-        code = plant.stop(signal.SIGTERM)
-    assert code == 0, plant.output()
 
 
 def test_latency_reported(probe, node_logs, ros_env):
     plant = _plant(node_logs, ros_env, real_time_factor=1.0, diagnostics_period_s=0.5)
     try:
         diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
-        pub, _ = _trim_responder(probe)
-        assert probe.wait_for_subscribers(pub, 180.0)
+        _trim_responder(probe, plant)
 
         def latency():
             for arr in reversed(diags):

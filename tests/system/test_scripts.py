@@ -19,10 +19,9 @@ import numpy as np
 import pytest
 import yaml
 
-from tests_common import (alive, graph_twin, pids_started, run_script, start_script,
-                          stop_script)
+from tests_common import (alive, graph_twin, pids_started, REPO, run_script,
+                          short_mission_scenario, start_script, stop_script)
 
-REPO = Path(__file__).resolve().parents[2]
 FLY = REPO / 'ros2_ws' / 'scripts' / 'fly.sh'
 GRAPH = REPO / 'ros2_ws' / 'config' / 'graph.yaml'
 
@@ -41,19 +40,7 @@ def _short_graph(tmp_path: Path, scenario: Path, rtf: float = 3.0) -> Path:
 
 @pytest.fixture
 def short_scenario(tmp_path) -> Path:
-    mission = tmp_path / 'mission.yaml'
-    mission.write_text(yaml.safe_dump({'waypoints': [[1.5, 0.0, 1.5], [1.5, 1.5, 1.5],
-                                                      [0.0, 1.5, 1.5]]}))
-    sc = tmp_path / 'short.yaml'
-    sc.write_text(yaml.safe_dump({
-        'name': 'short', 'end_after_s': 6.0, 'entries': [
-            {'t': 1.0, 'request': 'takeoff', 'required': True, 'retry_for_s': 5.0},
-            {'t': 5.0, 'request': 'goal', 'x': 1.5, 'y': 0.0, 'z': 1.5, 'yaw_deg': 0.0,
-             'required': True},
-            {'t': 16.0, 'request': 'mission', 'file': str(mission), 'required': True,
-             'retry_for_s': 5.0},
-            {'t': 36.0, 'request': 'land', 'required': True}]}))
-    return sc
+    return short_mission_scenario(tmp_path)
 
 
 def test_fly_script_records_and_scores_a_short_scenario(first_run_flight):

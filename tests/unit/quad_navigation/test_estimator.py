@@ -138,12 +138,19 @@ def _imu(**kw):
     return ImuConfig(**kw)
 
 
-def test_ekf_synthetic_mocap_trajectory():
-    cfg = SensorSuiteConfig(imu=_imu(), position=position_profile('mocap'),
-                            height=height_profile('baro'), seed=1)
+def _fly_30s(position: str, height: str, seed: int):
+    """30 s of the synthetic flight with the biased IMU and these position and height sensor
+    profiles: the error log, the estimator, the rows after 10 s (``late``) and their position
+    rms per axis."""
+    cfg = SensorSuiteConfig(imu=_imu(), position=position_profile(position),
+                            height=height_profile(height), seed=seed)
     e, est, _ = _fly(cfg, 30.0)
     late = e[:, 0] > 10.0
-    pos_rms = np.sqrt((e[late, 1:4] ** 2).mean(0))
+    return e, est, late, np.sqrt((e[late, 1:4] ** 2).mean(0))
+
+
+def test_ekf_synthetic_mocap_trajectory():
+    e, est, late, pos_rms = _fly_30s('mocap', 'baro', seed=1)
     assert np.all(pos_rms < 0.5e-3)                     # below the 1 mm sensor noise
     assert math.degrees(np.sqrt((e[late, 7] ** 2).mean())) < 1.0
     assert math.degrees(e[late, 7].max()) < 0.2
@@ -160,11 +167,7 @@ def test_ekf_synthetic_mocap_trajectory():
 
 
 def test_ekf_synthetic_gnss_trajectory_with_range_finder():
-    cfg = SensorSuiteConfig(imu=_imu(), position=position_profile('gnss'),
-                            height=height_profile('range'), seed=2)
-    e, est, _ = _fly(cfg, 30.0)
-    late = e[:, 0] > 10.0
-    pos_rms = np.sqrt((e[late, 1:4] ** 2).mean(0))
+    e, est, late, pos_rms = _fly_30s('gnss', 'range', seed=2)
     assert np.all(pos_rms[0:2] < 0.10)                  # below the 0.1 m horizontal noise
     assert pos_rms[2] < 0.02                            # the range finder holds z (5-25 mm)
     assert math.degrees(np.sqrt((e[late, 7] ** 2).mean())) < 1.0
