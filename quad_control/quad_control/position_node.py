@@ -92,10 +92,8 @@ class PositionControllerNode(LayerNode):
 
     def _health(self) -> None:
         if self.ticks:
-            self.diag.set_status('pdt1', DiagnosticStatus.OK, 'position layer', ticks=self.ticks,
-                                 saturated_fraction=self.saturated_ticks / self.ticks,
-                                 enabled=self.enabled)
-            self.diag.publish_periodic()
+            self.diag.layer_health('pdt1', 'position layer', self.ticks, self.saturated_ticks,
+                                   enabled=self.enabled)
             self.ticks = self.saturated_ticks = 0
 
 

@@ -67,6 +67,14 @@ class DiagnosticsReporter:
         """Keep a status to be sent by publish_periodic (health summaries)."""
         self._periodic[key] = self._status(level, message, key, values)
 
+    def layer_health(self, key: str, message: str, ticks: int, saturated_ticks: int,
+                     **values) -> None:
+        """A layer's periodic OK summary (its ticks and the fraction of them saturated since
+        the last one), sent at once with the other kept statuses."""
+        self.set_status(key, DiagnosticStatus.OK, message, ticks=ticks,
+                        saturated_fraction=saturated_ticks / ticks if ticks else 0.0, **values)
+        self.publish_periodic()
+
     def publish_periodic(self) -> None:
         """Send every kept status in one array."""
         if not self._periodic:

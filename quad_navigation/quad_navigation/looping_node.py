@@ -46,8 +46,8 @@ from quad_plant.core.envelope import check_stamp, check_state
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
 from quad_msgs_tools.node_utils import Param, node_main
 from quad_navigation.core.looping import LoopingConfig, LoopingController, tau1_with_lag
-from quad_navigation.node_common import (OdomSample, parse_odom, publish_state,
-                                         report_core_diag)
+from quad_navigation.node_common import (apply_core_events, OdomSample, parse_odom,
+                                         publish_state)
 from quad_plant.core.rotation import rotation_matrix
 
 _PARAMS = [
@@ -126,13 +126,7 @@ class LoopingNode(ManagedNode):
             self.imu_sub = None
 
     def _apply(self) -> None:
-        for e in self.loop.drain():
-            if e.kind == 'loop_state':
-                publish_state(self, 'looping', e.value)
-            elif e.kind == 'diag':
-                report_core_diag(self, e.value)
-            elif e.kind == 'log':
-                self.get_logger().warning(e.value[1])
+        apply_core_events(self, self.loop.drain(), 'looping', 'loop_state')
 
     def _on_odom(self, msg: Odometry) -> None:
         try:

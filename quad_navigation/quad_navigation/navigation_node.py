@@ -65,7 +65,7 @@ from quad_navigation.core.mission import MissionVariant, prepare_mission
 from quad_navigation.core.navigation_controller import (MISSION_Z_CHOICES, NavigationConfig,
                                                         NavigationController)
 from quad_navigation.node_common import (attitude_cmd_msg, Freshness, parse_odom,
-                                         publish_state, report_core_diag)
+                                         apply_core_events, publish_state)
 
 _PARAMS = [
     Param('variant', 'lqt', 'lqt: track the Ho-Cook plan; lqt_star: the straight legs',
@@ -139,13 +139,7 @@ class NavigationNode(ManagedNode):
         publish_state(self, 'navigation', self.nav.state)
 
     def _apply(self) -> None:
-        for e in self.nav.drain():
-            if e.kind == 'nav_state':
-                publish_state(self, 'navigation', e.value)
-            elif e.kind == 'diag':
-                report_core_diag(self, e.value)
-            elif e.kind == 'log':
-                self.get_logger().warning(e.value[1], throttle_duration_sec=1.0)
+        apply_core_events(self, self.nav.drain(), 'navigation', 'nav_state')
 
     # --- inputs ----------------------------------------------------------------------------
     def _on_enable(self, msg: Bool) -> None:
@@ -270,10 +264,8 @@ class NavigationNode(ManagedNode):
     def _health(self) -> None:
         nav = self.nav
         if nav.ticks:
-            self.diag.set_status('navigation', DiagnosticStatus.OK, 'navigation layer',
-                                 ticks=nav.ticks, mode=self.mode, state=nav.state,
-                                 saturated_fraction=nav.saturated_ticks / nav.ticks)
-            self.diag.publish_periodic()
+            self.diag.layer_health('navigation', 'navigation layer', nav.ticks,
+                                   nav.saturated_ticks, mode=self.mode, state=nav.state)
             nav.ticks = nav.saturated_ticks = 0
 
 

@@ -3,8 +3,9 @@
 - ``OdomSample``: the odom message as numpy (world position, world velocity, yaw, quaternion);
 - ``attitude_cmd_msg``: an attitude reference as geometry_msgs/QuaternionStamped;
 - ``Freshness`` (from quad_msgs_tools.node_utils): an input's age on the node's (sim) clock;
-- ``report_core_diag`` / ``publish_state``: a core's 'diag' and state events as the nodes
-  put them out (/diagnostics, the latched ``<layer>/state`` topic and the log).
+- ``apply_core_events`` (``report_core_diag``, ``publish_state``): a core's state, 'diag' and
+  'log' events as the nodes put them out (the latched ``<layer>/state`` topic, /diagnostics,
+  the log).
 
 Quaternions are [w, x, y, z] (body FLU -> world ENU); the reorder from geometry_msgs happens in
 quad_msgs_tools.convert, as everywhere else.
@@ -97,3 +98,15 @@ def publish_state(node, layer: str, state: str) -> None:
     log."""
     node.pub_state.publish(String(data=state))
     node.get_logger().info(f'{layer} state {state}')
+
+
+def apply_core_events(node, events, layer: str, state_kind: str) -> None:
+    """A layer core's drained events: its state (``state_kind``) published, 'diag' on
+    /diagnostics, 'log' (level, text) as a warning (at most one a second)."""
+    for e in events:
+        if e.kind == state_kind:
+            publish_state(node, layer, e.value)
+        elif e.kind == 'diag':
+            report_core_diag(node, e.value)
+        elif e.kind == 'log':
+            node.get_logger().warning(e.value[1], throttle_duration_sec=1.0)
