@@ -214,7 +214,10 @@ def _scipy_rotations(q_wxyz):
     nonzero norm); unusable rows stand in as the identity and are set to NaN by the callers."""
     from scipy.spatial.transform import Rotation  # noqa: PLC0415
     q = np.atleast_2d(np.asarray(q_wxyz, dtype=float))
-    ok = np.all(np.isfinite(q), axis=1) & (np.linalg.norm(np.nan_to_num(q), axis=1) > 1e-12)
+    ok = np.all(np.isfinite(q), axis=1)
+    with np.errstate(over='ignore', invalid='ignore'):
+        n = np.linalg.norm(np.where(ok[:, None], q, 0.0), axis=1)
+    ok &= np.isfinite(n) & (n > 1e-12)
     xyzw = np.where(ok[:, None], q[:, [1, 2, 3, 0]], [0.0, 0.0, 0.0, 1.0])
     return Rotation.from_quat(xyzw), ok
 
