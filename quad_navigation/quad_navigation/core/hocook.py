@@ -3,7 +3,7 @@
 Waypoints X_1..X_m in R^d (d = 2 for the constant-altitude missions, any d works) are
 interpolated by a quartic first segment, cubic middle segments and a quartic last segment,
 C2 continuous, with zero velocity and acceleration at both ends. The interior knot
-velocities solve the tridiagonal system M V = A (Thomas algorithm); m = 3 and m = 2 are the
+velocities solve the tridiagonal system M V = A (scipy's banded solver); m = 3 and m = 2 are the
 special cases of section 7. Segment durations start from the chord lengths (t_k = |D_k| /
 v_nom) and are scaled uniformly until the peak speed and acceleration meet v_max / a_max.
 An optional "modified Taylor" refinement inserts chord midpoints where the spline deviates
@@ -55,7 +55,7 @@ class PlannerError(ValueError):
 
 def solve_tridiagonal(lower: np.ndarray, diag: np.ndarray, upper: np.ndarray,
                       rhs: np.ndarray) -> np.ndarray:
-    """Solve a tridiagonal system with the Thomas algorithm.
+    """Solve a tridiagonal system (scipy.linalg.solve_banded, LAPACK's banded LU).
 
     Args:
         lower: (n,) sub-diagonal, lower[0] unused.
@@ -66,21 +66,13 @@ def solve_tridiagonal(lower: np.ndarray, diag: np.ndarray, upper: np.ndarray,
     Returns:
         (n,) or (n, d) solution.
     """
+    from scipy.linalg import solve_banded  # noqa: PLC0415 (a plan is rare; a start stays fast)
     n = diag.shape[0]
-    c = np.zeros(n)
-    d = np.array(rhs, dtype=float, copy=True)
-    b0 = diag[0]
-    if n > 1:
-        c[0] = upper[0] / b0
-    d[0] = d[0] / b0
-    for i in range(1, n):
-        denom = diag[i] - lower[i] * c[i - 1]
-        if i < n - 1:
-            c[i] = upper[i] / denom
-        d[i] = (d[i] - lower[i] * d[i - 1]) / denom
-    for i in range(n - 2, -1, -1):
-        d[i] = d[i] - c[i] * d[i + 1]
-    return d
+    ab = np.zeros((3, n))
+    ab[0, 1:] = upper[:n - 1]      # ab[u + i - j, j] = a[i, j] with u = l = 1
+    ab[1] = diag
+    ab[2, :n - 1] = lower[1:]
+    return solve_banded((1, 1), ab, np.asarray(rhs, dtype=float))
 
 
 def hocook_knot_velocities(waypoints: np.ndarray, durations_s: np.ndarray) -> np.ndarray:

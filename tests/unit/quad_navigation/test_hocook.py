@@ -156,15 +156,16 @@ def test_refinement_stops_after_six_rounds():
     assert traj.refinement_rounds == hocook.MAX_REFINEMENT_ROUNDS
 
 
-def test_thomas_algorithm_matches_dense_solve():
+@pytest.mark.parametrize('n, rhs_shape', [(9, (9, 3)), (9, (9,)), (2, (2, 2)), (1, (1, 2))])
+def test_tridiagonal_solve_matches_dense_solve(n, rhs_shape):
     rng = np.random.default_rng(7)
-    n = 9
     lower, upper = rng.uniform(0.1, 1.0, n), rng.uniform(0.1, 1.0, n)
     diag = lower + upper + rng.uniform(0.5, 2.0, n)
-    rhs = rng.normal(size=(n, 3))
+    rhs = rng.normal(size=rhs_shape)
     dense = np.diag(diag) + np.diag(lower[1:], -1) + np.diag(upper[:-1], 1)
-    np.testing.assert_allclose(solve_tridiagonal(lower, diag, upper, rhs),
-                               np.linalg.solve(dense, rhs), rtol=1e-12, atol=1e-12)
+    x = solve_tridiagonal(lower, diag, upper, rhs)
+    assert x.shape == rhs.shape
+    np.testing.assert_allclose(x, np.linalg.solve(dense, rhs), rtol=1e-12, atol=1e-12)
 
 
 def test_two_waypoints_give_rest_to_rest_quintic():
