@@ -23,7 +23,7 @@ setup(
             'angle_controller=quad_control.angle_node:main',
             'height_controller=quad_control.height_node:main',
             'position_controller=quad_control.position_node:main',
-            'design=quad_control.core.design:main',
+            'design=quad_control.core.design.report:main',
         ],
     },
 )

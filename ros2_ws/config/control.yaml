@@ -1,5 +1,5 @@
 # Control layers 1-3 (quad_control). Gains are not here: each node derives them at start from
-# the vehicle parameters (quad_control/core/design.py; `python -m quad_control.core.design`).
+# the vehicle parameters (quad_control/core/design/; `python -m quad_control.core.design`).
 # The flight envelope (envelope.x_min_m ... envelope.z_max_m) is not set here: one definition
 # for the whole graph (quad_msgs_tools/core/flight_envelope.py), changed for a run in the graph
 # file's `envelope:` block (ros2_ws/config/graph.yaml).
