@@ -6,7 +6,7 @@ import signal
 
 from domain_coordinator import domain_id
 
-from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, node_argv
+from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess
 
 LAYERS = ('angle', 'height', 'position')
 

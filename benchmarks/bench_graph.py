@@ -23,7 +23,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from _common import node_processes, own_ros_domain, start_plant_and_layers
 
 from quad_msgs_tools import qos
-from quad_msgs_tools.testing import RosProbe
+from quad_msgs_tools.probe import RosProbe
 
 
 def _plant_status(diags) -> dict | None:

@@ -28,7 +28,8 @@ from _common import node_processes, own_ros_domain, start_plant_and_layers
 
 from quad_msgs_tools import qos
 from quad_msgs_tools.live.client import FoxgloveClient
-from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, node_argv, RosProbe, wait_until
+from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess, wait_until
+from quad_msgs_tools.probe import RosProbe
 
 
 def _cpu_s(pid: int) -> float:

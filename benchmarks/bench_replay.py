@@ -39,7 +39,8 @@ def _bag(path: Path, n: int) -> list[int]:
 def once(rate: float, n: int, work: Path, k: int) -> dict:
     from nav_msgs.msg import Odometry
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from quad_msgs_tools.testing import NodeProcess, node_argv, RosProbe
+    from quad_msgs_tools.node_process import node_argv, NodeProcess
+    from quad_msgs_tools.probe import RosProbe
     bag = work / f'bag{k}'
     times = _bag(bag, n)
     got: list[float] = []

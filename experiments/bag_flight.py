@@ -4,7 +4,7 @@ The section 9 checks of the experiments (e.g. :func:`experiments.e1_timetable.ru
 MissionRunner: ``m.runner.log()`` (a BatchLog: time, state, Euler angles, position reference,
 height-automaton state) and ``m.log()`` (layer-4 events: the flip's SPIN start, levelling,
 control activation). :class:`BagFlight` gives the same view of a bag recorded by the node graph
-(quad_msgs_tools.bag.analyze.load_flight), so the same checks score the graph and the batch
+(quad_msgs_tools.bag.load.load_flight), so the same checks score the graph and the batch
 twin: one law, two harnesses.
 
 Times are shifted by ``t_offset_s`` (a scenario's set-up phase: Table 1's legs start 20 s after
@@ -73,7 +73,7 @@ class BagFlight:
     """
 
     def __init__(self, bag: Any, t_offset_s: float = 0.0) -> None:
-        from quad_msgs_tools.bag.analyze import Flight, load_flight
+        from quad_msgs_tools.bag.load import Flight, load_flight
         from quad_plant.core.state import N_STATE
         fl = bag if isinstance(bag, Flight) else load_flight(Path(bag))
         self.flight = fl

@@ -65,6 +65,6 @@ def node_logs(tmp_path) -> Path:
 @pytest.fixture
 def cpu_burners():
     """Two busy child processes (both cores loaded) for the test's duration, killed by PID."""
-    from quad_msgs_tools.testing import CpuBurners
+    from quad_msgs_tools.node_process import CpuBurners
     with CpuBurners(2) as b:
         yield b

@@ -22,7 +22,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGES = ('quad_plant', 'quad_control', 'quad_navigation', 'quad_msgs_tools')
-# node modules: *_node.py files with a main(), written out or made by node_utils.node_main
+# node modules: *_node.py files with a main(), written out or made by process.node_main
 # (layer_node.py is the layers' shared base, no node)
 _MAIN = re.compile(r'^(def main\(|main = node_main\()', re.M)
 NODE_FILES = sorted(p for pkg in PACKAGES for p in (REPO / pkg / pkg).rglob('*_node.py')

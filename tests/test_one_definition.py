@@ -40,14 +40,14 @@ def test_the_tilt_limit_is_written_once():
 def test_the_users_agree_with_the_definition():
     import math
     from quad_control.core.angle import ANGLE_LIMIT_RAD
-    from quad_msgs_tools.bag import analyze
+    from quad_msgs_tools.bag import metrics
     from quad_msgs_tools.core.limits import TILT_LIMIT_DEG
     from quad_navigation.core import lqt, sweep
     from quad_navigation.core.estimator import EstimatorConfig
     from quad_navigation.core.fly_by_wire import FlyByWireConfig
     from quad_plant.core.params import os4_params, VehicleParams
     assert ANGLE_LIMIT_RAD == math.radians(TILT_LIMIT_DEG) == FlyByWireConfig().tilt_limit_rad
-    assert lqt.TILT_LIMIT_DEG == sweep.TILT_LIMIT_DEG == analyze.TILT_LIMIT_DEG == 8.0
+    assert lqt.TILT_LIMIT_DEG == sweep.TILT_LIMIT_DEG == metrics.TILT_LIMIT_DEG == 8.0
     g = VehicleParams.gravity_m_s2
     assert g == os4_params().gravity_m_s2 == lqt.G_M_S2 == FlyByWireConfig().gravity_m_s2 \
         == EstimatorConfig().gravity_m_s2 == 9.806

@@ -136,7 +136,7 @@ def _setup_kwargs(pkg: str, monkeypatch) -> dict:
     return seen
 
 
-#: a module's main(): written out, or made by quad_msgs_tools.node_utils.node_main
+#: a module's main(): written out, or made by quad_msgs_tools.process.node_main
 _HAS_MAIN = re.compile(r'^(def main\(|main = node_main\()', re.M)
 
 

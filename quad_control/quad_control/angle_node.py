@@ -56,7 +56,9 @@ from std_msgs.msg import String
 from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import euler_from_quat, motor_cmd_msg, quat_from_msg, stamp_to_ns
-from quad_msgs_tools.node_utils import Freshness, Param, node_main
+from quad_msgs_tools.params import Param
+from quad_msgs_tools.process import node_main
+from quad_msgs_tools.streams import Freshness
 from quad_plant.core.envelope import check_stamp, check_state
 
 

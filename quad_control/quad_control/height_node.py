@@ -37,7 +37,9 @@ from std_msgs.msg import String
 from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import euler_from_quat
-from quad_msgs_tools.node_utils import Freshness, Param, node_main
+from quad_msgs_tools.params import Param
+from quad_msgs_tools.process import node_main
+from quad_msgs_tools.streams import Freshness
 
 
 #: a trajectory_ref older than this (sim) is not followed: position_ref's z again [s]

@@ -7,7 +7,7 @@
   nothing;
 - reference validation against the configured envelope (refused with a /diagnostics reason,
   the last good reference is held);
-- input staleness (node_utils.Freshness) on the node's (sim) clock, reported once per episode;
+- input staleness (streams.Freshness) on the node's (sim) clock, reported once per episode;
 - graph integrity (quad_msgs_tools.integrity): the inputs' expected publishers
   (``integrity.*``); an unexpected one makes the topic untrusted, reported and ignored;
 - every refused or ignored input is counted.
@@ -25,7 +25,7 @@ from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose, quat_from_msg, stamp_to_ns
 from quad_msgs_tools.integrity import PublisherGuard
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
-from quad_msgs_tools.node_utils import ENVELOPE_PARAMS, envelope_from_params, Param
+from quad_msgs_tools.params import envelope_from_params, ENVELOPE_PARAMS, Param
 from quad_plant.core.envelope import check_stamp, check_state
 from quad_plant.core.rotation import quat_rotate
 
@@ -67,7 +67,7 @@ class LayerNode(ManagedNode):
     configure: vehicle, design (cache), the ``<layer>/enable`` subscription, then the
     subclass's ``configure_layer()``; the layer computes only while active *and* enabled.
     """
-    INPUT_WATCHDOG_S = 2.0    # fed by odom or imu (node_utils.spin_until_stopped)
+    INPUT_WATCHDOG_S = 2.0    # fed by odom or imu (process.spin_until_stopped)
 
     LAYER = ''
     EXTRA_PARAMS: list[Param] = []

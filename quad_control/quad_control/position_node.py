@@ -28,7 +28,8 @@ from nav_msgs.msg import Odometry
 from quad_control.layer_node import LayerNode
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import euler_from_quat, quat_from_euler, quat_to_msg
-from quad_msgs_tools.node_utils import Freshness, node_main
+from quad_msgs_tools.process import node_main
+from quad_msgs_tools.streams import Freshness
 
 
 class PositionControllerNode(LayerNode):

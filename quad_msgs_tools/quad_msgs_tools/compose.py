@@ -15,7 +15,7 @@ import importlib
 import yaml
 
 from quad_msgs_tools.lifecycle import all_finalized
-from quad_msgs_tools.node_utils import run_node, spin_until_stopped
+from quad_msgs_tools.process import run_node, spin_until_stopped
 
 
 def _cli_args(namespace: str, name: str, spec: dict) -> list[str]:

@@ -22,7 +22,8 @@ import time
 from typing import Any, Callable
 
 from quad_msgs_tools import graph, qos, topics
-from quad_msgs_tools.testing import NodeProcess, RosProbe
+from quad_msgs_tools.node_process import NodeProcess
+from quad_msgs_tools.probe import RosProbe
 
 #: the flight nodes of the default graph, by the names the executive supervises
 NODES = ('plant_sim', 'angle_controller', 'angle_controller_standby', 'height_controller',
@@ -224,7 +225,7 @@ class FaultGraph:
         it receives its state stream (its subscription can match the plant's stream seconds
         after it is active: a take-off asked before then is aborted for a lost layer, seen in
         CI); (sim, wall) time it was ready."""
-        from quad_msgs_tools.testing import lifecycle_state
+        from quad_msgs_tools.probe import lifecycle_state
         t_start = time.monotonic()
         n, old = self.gr.by_node[name]
         self.restarts += 1
@@ -284,7 +285,7 @@ class FaultGraph:
 
 def bag_diagnostics(bag: Path) -> list[tuple[str, str, dict[str, Any]]]:
     """The /diagnostics statuses recorded in a bag: (name, message, values)."""
-    from quad_msgs_tools.bag.analyze import read_raw
+    from quad_msgs_tools.bag.load import read_raw
     reader = read_raw(bag)
     out = []
     try:

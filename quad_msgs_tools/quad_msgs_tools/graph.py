@@ -49,7 +49,7 @@ import yaml
 
 from quad_msgs_tools import paths
 from quad_msgs_tools.core.flight_envelope import Envelope, PARAM_PREFIX as ENVELOPE_PREFIX
-from quad_msgs_tools.testing import NodeProcess, node_argv
+from quad_msgs_tools.node_process import node_argv, NodeProcess
 
 WS = paths.workspace_dir()    # config/ and scenarios/: the source tree's ros2_ws or share/
 COMMON_PARAMS = ('use_sim_time',)

@@ -38,7 +38,8 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.qos import DurabilityPolicy
 
 from quad_msgs_tools.diagnostics import DiagnosticsReporter, ERROR, OK, WARN
-from quad_msgs_tools.node_utils import ConfigError, declare_parameters, Param, take_queued
+from quad_msgs_tools.params import ConfigError, declare_parameters, Param
+from quad_msgs_tools.streams import take_queued
 
 SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE
@@ -71,7 +72,7 @@ AUTOSTART = Param('autostart', True,
 class ManagedNode(LifecycleNode):
     """Base of every flight node: parameters at construction, the slow work in configure.
 
-    Subclasses set ``NODE_NAME`` and ``PARAMS`` (a list of :class:`node_utils.Param`) and
+    Subclasses set ``NODE_NAME`` and ``PARAMS`` (a list of :class:`params.Param`) and
     implement :meth:`configure` (raise :class:`ConfigError` naming the parameter to refuse) and,
     where they need them, :meth:`activate`, :meth:`deactivate` and :meth:`cleanup`.
 
@@ -87,7 +88,7 @@ class ManagedNode(LifecycleNode):
     PARAMS: Sequence[Param] = ()
     #: a node fed by a continuous stream (odom, imu): if its process's EventsExecutor delivers
     #: no subscription message for this long (wall) while the node is active, the process
-    #: switches to the SingleThreadedExecutor (node_utils.spin_until_stopped); None: no watch
+    #: switches to the SingleThreadedExecutor (process.spin_until_stopped); None: no watch
     INPUT_WATCHDOG_S: float | None = None
     #: the executor of the node's process ('' = the default, rclpy's EventsExecutor). The hot
     #: standby takes 'single' (the wait-set executor): in the fault tests, a SIGKILLed peer made
@@ -97,7 +98,7 @@ class ManagedNode(LifecycleNode):
     EXECUTOR_KIND = ''
 
     def executor_kind(self) -> str:
-        """The executor this node's process should spin (node_utils.run_node)."""
+        """The executor this node's process should spin (process.run_node)."""
         return self.EXECUTOR_KIND
 
     def __init__(self, name: str | None = None, **node_kwargs: Any) -> None:

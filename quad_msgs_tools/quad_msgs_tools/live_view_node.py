@@ -69,8 +69,8 @@ from quad_msgs_tools.live import cdr
 from quad_msgs_tools.live import channels as C
 from quad_msgs_tools.live import foxglove_out as F
 from quad_msgs_tools.lifecycle import VEHICLE_FILE
-from quad_msgs_tools.node_utils import (ConfigError, declare_parameters, Param, run_node,
-                                        stop_requested)
+from quad_msgs_tools.params import ConfigError, declare_parameters, Param
+from quad_msgs_tools.process import run_node, stop_requested
 
 PARAMS = (
     Param('host', '127.0.0.1', 'WebSocket bind address (IP literal or localhost)',

@@ -83,8 +83,8 @@ from std_srvs.srv import Trigger
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import ns_to_stamp, parse_pose, pose_msg
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
-from quad_msgs_tools.node_utils import (ENVELOPE_PARAMS, envelope_from_params, Param,
-                                       node_main)
+from quad_msgs_tools.params import envelope_from_params, ENVELOPE_PARAMS, Param
+from quad_msgs_tools.process import node_main
 from quad_navigation.core.executive import Event, LAYERS, PositionRequest
 from quad_navigation.core.executive_controller import (ExecutiveConfig, ExecutiveController,
                                                        VehicleSample)
@@ -174,7 +174,7 @@ ENABLE_REASSERT_S = 0.2
 
 class ExecutiveNode(ManagedNode):
     """Thin wrapper: messages -> ExecutiveController calls; its effects -> messages."""
-    INPUT_WATCHDOG_S = 2.0    # fed by odom or imu (node_utils.spin_until_stopped)
+    INPUT_WATCHDOG_S = 2.0    # fed by odom or imu (process.spin_until_stopped)
 
     NODE_NAME = 'executive'
     PARAMS = _PARAMS

@@ -44,7 +44,8 @@ from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import motor_cmd_msg, quat_from_msg, stamp_to_ns
 from quad_plant.core.envelope import check_stamp, check_state
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
-from quad_msgs_tools.node_utils import Param, node_main
+from quad_msgs_tools.params import Param
+from quad_msgs_tools.process import node_main
 from quad_navigation.core.looping import LoopingConfig, LoopingController, tau1_with_lag
 from quad_navigation.node_common import (apply_core_events, OdomSample, parse_odom,
                                          publish_state)

@@ -58,7 +58,8 @@ from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import parse_pose, pose_msg, quat_from_euler, quat_to_msg
 from quad_msgs_tools.lifecycle import ManagedNode
 from quad_msgs_tools.core.limits import TILT_LIMIT_DEG
-from quad_msgs_tools.node_utils import ENVELOPE_PARAMS, envelope_from_params, Param, node_main
+from quad_msgs_tools.params import envelope_from_params, ENVELOPE_PARAMS, Param
+from quad_msgs_tools.process import node_main
 from quad_navigation.core.executive_controller import VehicleSample
 from quad_navigation.core.fly_by_wire import FlyByWireConfig
 from quad_navigation.core.mission import MissionVariant, prepare_mission
@@ -96,7 +97,7 @@ _PARAMS = [
 
 class NavigationNode(ManagedNode):
     """Thin wrapper: messages -> NavigationController calls; its effects -> messages."""
-    INPUT_WATCHDOG_S = 2.0    # fed by odom or imu (node_utils.spin_until_stopped)
+    INPUT_WATCHDOG_S = 2.0    # fed by odom or imu (process.spin_until_stopped)
 
     NODE_NAME = 'navigation'
     PARAMS = _PARAMS

@@ -2,7 +2,7 @@
 
 - ``OdomSample``: the odom message as numpy (world position, world velocity, yaw, quaternion);
 - ``attitude_cmd_msg``: an attitude reference as geometry_msgs/QuaternionStamped;
-- ``Freshness`` (from quad_msgs_tools.node_utils): an input's age on the node's (sim) clock;
+- ``Freshness`` (from quad_msgs_tools.streams): an input's age on the node's (sim) clock;
 - ``apply_core_events`` (``report_core_diag``, ``publish_state``): a core's state, 'diag' and
   'log' events as the nodes put them out (the latched ``<layer>/state`` topic, /diagnostics,
   the log).
@@ -21,7 +21,7 @@ from std_msgs.msg import String
 from quad_msgs_tools import topics
 from quad_msgs_tools.convert import (euler_from_quat, quat_from_euler, quat_from_msg,
                                      quat_to_msg, stamp_to_ns)
-from quad_msgs_tools.node_utils import Freshness  # noqa: F401 - re-exported
+from quad_msgs_tools.streams import Freshness  # noqa: F401 - re-exported
 from quad_plant.core.envelope import check_stamp, check_state
 from quad_plant.core.rotation import rotation_matrix
 

@@ -23,7 +23,8 @@ from sensor_msgs.msg import Imu, JointState
 
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import euler_from_quat, motor_cmd_msg, stamp_to_ns
-from quad_msgs_tools.node_utils import Param, declare_parameters, run_node, spin_until_stopped
+from quad_msgs_tools.params import declare_parameters, Param
+from quad_msgs_tools.process import run_node, spin_until_stopped
 
 
 class Done(Exception):

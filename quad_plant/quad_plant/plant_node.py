@@ -67,7 +67,8 @@ from quad_msgs_tools import qos, topics
 from quad_msgs_tools.integrity import PublisherGuard
 from quad_msgs_tools.convert import ns_to_stamp, parse_motor_cmd, quat_to_msg, stamp_to_ns
 from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
-from quad_msgs_tools.node_utils import ConfigError, Param, run_node, stop_requested
+from quad_msgs_tools.params import ConfigError, Param
+from quad_msgs_tools.process import run_node, stop_requested
 from quad_plant.core import state as st
 from quad_plant.core.params import Effects
 from quad_plant.core.plant import Plant

@@ -7,7 +7,8 @@ well-behaved node (a design that takes too long), so the runner's normal stop pa
 import time
 
 from quad_msgs_tools.lifecycle import ManagedNode
-from quad_msgs_tools.node_utils import Param, run_node, stop_requested
+from quad_msgs_tools.params import Param
+from quad_msgs_tools.process import run_node, stop_requested
 
 
 class HangConfigureNode(ManagedNode):

@@ -12,7 +12,7 @@ pytest.register_assert_rewrite('node_common')
 def probe(request):
     """A RosProbe on a private context for the test, named after its module (test_bag_replay:
     bag_replay_probe), closed after the test."""
-    from quad_msgs_tools.testing import RosProbe
+    from quad_msgs_tools.probe import RosProbe
     name = request.module.__name__.rpartition('.')[2].removeprefix('test_')
     with RosProbe(f'{name}_probe') as p:
         yield p

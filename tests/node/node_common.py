@@ -2,7 +2,8 @@
 from contextlib import contextmanager
 import signal
 
-from quad_msgs_tools.testing import NodeProcess, RosProbe
+from quad_msgs_tools.node_process import NodeProcess
+from quad_msgs_tools.probe import RosProbe
 
 
 @contextmanager

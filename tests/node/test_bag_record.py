@@ -14,7 +14,8 @@ from std_msgs.msg import String
 
 from quad_msgs_tools import qos
 from quad_msgs_tools.bag.common import JOURNAL_NAME
-from quad_msgs_tools.testing import NodeProcess, node_argv, RosProbe, wait_until
+from quad_msgs_tools.node_process import node_argv, NodeProcess, wait_until
+from quad_msgs_tools.probe import RosProbe
 
 N_ODOM = 300
 #: the test publishers keep every sample until the recorder acknowledges it: with the contract's

@@ -33,9 +33,10 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Bool
 
 from quad_msgs_tools import qos
-from quad_msgs_tools.bag.analyze import load_flight
+from quad_msgs_tools.bag.load import load_flight
 from quad_msgs_tools.convert import pose_msg, stamp_to_ns
-from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, RosProbe, node_argv, wait_until
+from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess, wait_until
+from quad_msgs_tools.probe import RosProbe
 
 FLY_S = 6.0
 

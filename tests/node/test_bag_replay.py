@@ -22,7 +22,7 @@ from sensor_msgs.msg import JointState
 
 from quad_msgs_tools import qos
 from quad_msgs_tools.bag.synth import SyntheticBag
-from quad_msgs_tools.testing import NodeProcess, node_argv
+from quad_msgs_tools.node_process import node_argv, NodeProcess
 
 RATE = 2.0
 N = 150

@@ -13,7 +13,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 
 from quad_msgs_tools.bag.common import JOURNAL_NAME
-from quad_msgs_tools.testing import NodeProcess, node_argv
+from quad_msgs_tools.node_process import node_argv, NodeProcess
 
 RATE_HZ = 100.0
 MAX_LOSS_S = 1.0

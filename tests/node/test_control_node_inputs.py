@@ -23,7 +23,7 @@ from node_common import probe_beside
 
 from quad_msgs_tools import qos
 from quad_msgs_tools.convert import ns_to_stamp, pose_msg, quat_to_msg
-from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, node_argv
+from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess
 from quad_plant.core.params import os4_params
 from quad_plant.core.state import quat_from_euler
 from quad_plant.core.trim import hover_trim

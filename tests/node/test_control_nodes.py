@@ -19,7 +19,8 @@ from std_msgs.msg import Bool, String
 
 from quad_msgs_tools import qos
 from quad_msgs_tools.convert import ns_to_stamp, pose_msg, quat_to_msg, stamp_to_ns
-from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, RosProbe, node_argv
+from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess
+from quad_msgs_tools.probe import RosProbe
 
 TARGET = (1.0, 0.5, 1.5, 0.0)
 RUN_S = 12.0

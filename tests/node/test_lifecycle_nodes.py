@@ -16,8 +16,8 @@ from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
 from quad_msgs_tools import qos
-from quad_msgs_tools.testing import (CONFIG_DIR, lifecycle_state, lifecycle_transition,
-                                     NodeProcess, node_argv, RosProbe, wait_until)
+from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess, wait_until
+from quad_msgs_tools.probe import lifecycle_state, lifecycle_transition, RosProbe
 
 NODES = {   # name: (module, params file)
     'plant_sim': ('quad_plant.plant_node', 'plant.yaml'),

@@ -29,7 +29,8 @@ from quad_msgs_tools.bag.synth import SyntheticBag
 from quad_msgs_tools.convert import pose_msg, stamp_to_ns
 from quad_msgs_tools.live import layout as L
 from quad_msgs_tools.live.client import FoxgloveClient
-from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, node_argv, RosProbe, wait_until
+from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess, wait_until
+from quad_msgs_tools.probe import RosProbe
 
 TARGET = (1.0, 0.5, 1.5, 0.0)
 RATE_HZ = 25.0

@@ -45,7 +45,8 @@ from node_common import probe_beside
 from quad_msgs_tools import qos
 from quad_msgs_tools.convert import euler_from_quat, ns_to_stamp, pose_msg, quat_from_msg, \
     quat_to_msg, stamp_to_ns
-from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, RosProbe, node_argv
+from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess
+from quad_msgs_tools.probe import RosProbe
 
 RTF = 2.0
 NAV_NODES = ('executive', 'navigation', 'looping')

@@ -10,9 +10,10 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Joy
 
 from quad_msgs_tools import qos
-from quad_msgs_tools.operator.joystick_sources import JS_EVENT_AXIS, JS_EVENT_BUTTON, \
-    JS_EVENT_INIT, pack_js_event
-from quad_msgs_tools.testing import CONFIG_DIR, node_argv, NodeProcess, RosProbe
+from quad_msgs_tools.operator.joystick import JS_EVENT_AXIS, JS_EVENT_BUTTON, JS_EVENT_INIT, \
+    pack_js_event
+from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess
+from quad_msgs_tools.probe import RosProbe
 
 MODULE = 'quad_msgs_tools.operator.joystick_node'
 PARAMS_FILE = CONFIG_DIR / 'operator.yaml'

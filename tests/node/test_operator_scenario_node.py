@@ -20,7 +20,8 @@ from std_srvs.srv import Trigger
 
 from quad_msgs_tools import qos
 from quad_msgs_tools.convert import parse_pose, stamp_to_ns
-from quad_msgs_tools.testing import CONFIG_DIR, node_argv, NodeProcess, RosProbe
+from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess
+from quad_msgs_tools.probe import RosProbe
 
 MODULE = 'quad_msgs_tools.operator.scenario_node'
 PARAMS_FILE = CONFIG_DIR / 'operator.yaml'

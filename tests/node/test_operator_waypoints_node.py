@@ -8,7 +8,8 @@ import pytest
 
 from quad_msgs_tools import qos
 from quad_msgs_tools.convert import parse_pose
-from quad_msgs_tools.testing import CONFIG_DIR, node_argv, NodeProcess, RosProbe
+from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess
+from quad_msgs_tools.probe import RosProbe
 
 PARAMS_FILE = CONFIG_DIR / 'operator.yaml'
 WAYPOINTS = 'quad_msgs_tools.operator.waypoints_node'

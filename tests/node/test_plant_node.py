@@ -14,7 +14,7 @@ from node_common import stopped_cleanly
 
 from quad_msgs_tools import qos
 from quad_msgs_tools.convert import motor_cmd_msg, stamp_to_ns
-from quad_msgs_tools.testing import CONFIG_DIR, NodeProcess, node_argv
+from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess
 from quad_plant.core.params import os4_params
 from quad_plant.core.trim import hover_trim
 

@@ -30,7 +30,8 @@ import pytest
 import yaml
 
 from quad_msgs_tools import qos
-from quad_msgs_tools.testing import NodeProcess, RosProbe
+from quad_msgs_tools.node_process import NodeProcess
+from quad_msgs_tools.probe import RosProbe
 
 REPO = Path(__file__).resolve().parents[2]
 PACKAGES = ('quad_plant', 'quad_control', 'quad_navigation', 'quad_msgs_tools')

@@ -39,7 +39,7 @@ def graph_flight(tmp_path_factory):
     out = res.stdout + res.stderr
     assert res.returncode == 0, out[-5000:]
     assert not [n for n, p in pids_started(out).items() if alive(p)], out
-    from quad_msgs_tools.bag.analyze import load_flight
+    from quad_msgs_tools.bag.load import load_flight
     return load_flight(run_dir / 'bag'), out + (run_dir / 'scenario.log').read_text()
 
 

@@ -86,7 +86,8 @@ def _trajectory_ref_metrics_equal_the_twin(bag: Path, scenario: Path, m: dict) -
     """Issue 14: the recorded mission scored against trajectory_ref (quad-bag metrics, the
     TRAJECTORY segments) equals what the batch twin computes for the same mission within 1 cm
     (the twin sends each request when the graph's executive accepted it, as test_graph_twin)."""
-    from quad_msgs_tools.bag.analyze import load_flight, tracking_by_segment
+    from quad_msgs_tools.bag.load import load_flight
+    from quad_msgs_tools.bag.metrics import tracking_by_segment
     segs = [s for s in m['segments'] if str(s['mode']).startswith('TRAJECTORY')]
     assert segs and all(s['tracking']['reference'] == 'trajectory_ref' for s in segs), segs
     fl = load_flight(bag)
@@ -98,11 +99,11 @@ def _trajectory_ref_metrics_equal_the_twin(bag: Path, scenario: Path, m: dict) -
     k = np.array([mo.startswith('TRAJECTORY') for mo in log.mode[:n]])
     e = np.linalg.norm(b.state[:n][k, 0:3] - log.trajectory_ref[:n][k, :3], axis=1)
     rms, mx = float(np.sqrt(np.mean(e ** 2))), float(np.max(e))
-    print(f'TRAJECTORY vs trajectory_ref: graph bag rms {graph["rms_m"]:.4f} max '
-          f'{graph["max_m"]:.4f} m ({graph["n"]} samples), twin rms {rms:.4f} max {mx:.4f} m '
+    print(f'TRAJECTORY vs trajectory_ref: graph bag rms {graph.rms_m:.4f} max '
+          f'{graph.max_m:.4f} m ({graph.n} samples), twin rms {rms:.4f} max {mx:.4f} m '
           f'({int(k.sum())})')
-    assert abs(graph['rms_m'] - rms) <= 0.01 and abs(graph['max_m'] - mx) <= 0.01
-    assert abs(graph['n'] - int(k.sum())) <= 5
+    assert abs(graph.rms_m - rms) <= 0.01 and abs(graph.max_m - mx) <= 0.01
+    assert abs(graph.n - int(k.sum())) <= 5
 
 
 def _plant_stream_counts(bag: Path) -> dict:
@@ -219,9 +220,10 @@ def test_composed_graph_flies_the_short_scenario(tmp_path, short_scenario, ros_e
     log = (run_dir / 'composed.log').read_text()
     for name in ('plant_sim', 'angle', 'height', 'position', 'executive', 'navigation', 'looping'):
         assert name in log, name
-    from quad_msgs_tools.bag.analyze import flight_metrics, load_flight
+    from quad_msgs_tools.bag.load import load_flight
+    from quad_msgs_tools.bag.metrics import flight_metrics
     m = flight_metrics(load_flight(run_dir / 'bag'))
-    modes = [tr['to'] for tr in m['transitions'] if tr['topic'] == 'mode']
+    modes = [tr.to_state for tr in m.transitions if tr.topic == 'mode']
     assert 'TRAJECTORY' in modes and modes[-1] == 'LANDED', modes
-    dists = [p['min_dist_m'] for w in m['waypoints'] for p in w['points']]
+    dists = [p.min_dist_m for w in m.waypoints for p in w.points]
     assert len(dists) == 3 and max(dists) < 0.25, dists

@@ -26,28 +26,20 @@ def _default_plot_dir(bag: Path) -> Path:
 
 
 def cmd_info(args) -> int:
-    from quad_msgs_tools.bag.analyze import bag_info
+    from quad_msgs_tools.bag.load import bag_info
+    from quad_msgs_tools.bag.report import format_info
     info = bag_info(Path(args.bag), verify=not args.fast, progress=not args.quiet)
-    if args.json:
-        print(json.dumps(info, indent=2))
-        return 0
-    print(f'bag:       {info["path"]}')
-    print(f'storage:   {info["storage"]}   size: {info["size_bytes"] / 1e6:.2f} MB')
-    print(f'messages:  {info["messages"]}')
-    print(f'duration:  {info["duration_s"]:.3f} s   start: {info["start_ns"] * 1e-9:.3f} s')
-    width = max([len(t) for t in info['topics']] + [5])
-    print(f'{"topic":<{width}}  {"type":<36} {"count":>8} {"rate [Hz]":>10}  qos')
-    for topic, t in info['topics'].items():
-        print(f'{topic:<{width}}  {t["type"]:<36} {t["count"]:>8} {t["rate_hz"]:>10.2f}  '
-              f'{t["qos"]}')
+    print(json.dumps(info, indent=2) if args.json else format_info(info))
     return 0
 
 
 def cmd_metrics(args) -> int:
-    from quad_msgs_tools.bag.analyze import flight_metrics, format_metrics, load_flight
+    from quad_msgs_tools.bag.load import load_flight
+    from quad_msgs_tools.bag.metrics import flight_metrics
+    from quad_msgs_tools.bag.report import format_metrics
     flight = load_flight(Path(args.bag), progress=not args.quiet)
     m = flight_metrics(flight, u_max_v=args.u_max_v, tilt_limit_deg=args.tilt_limit_deg)
-    text = json.dumps(m, indent=2) if args.json else format_metrics(m)
+    text = json.dumps(m.as_dict(), indent=2) if args.json else format_metrics(m)
     if args.output:
         Path(args.output).write_text(text + '\n', encoding='utf8')
         print(f'wrote {args.output}', file=sys.stderr)
@@ -57,7 +49,7 @@ def cmd_metrics(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    from quad_msgs_tools.bag.analyze import load_flight
+    from quad_msgs_tools.bag.load import load_flight
     from quad_msgs_tools.bag import plot
     bags = [Path(b) for b in args.bags]
     flights = [load_flight(b, progress=not args.quiet) for b in bags]

@@ -15,8 +15,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from quad_msgs_tools.bag.analyze import read_raw
 from quad_msgs_tools.bag.common import BagError, Progress
+from quad_msgs_tools.bag.load import read_raw
 
 MAX_EXPAND = 16
 

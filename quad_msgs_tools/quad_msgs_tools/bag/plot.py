@@ -24,8 +24,9 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from quad_msgs_tools.bag.analyze import (Flight, MODE, POSITION_REF,  # noqa: E402
-                                         segment_reference, segments)
+from quad_msgs_tools.bag.load import Flight  # noqa: E402
+from quad_msgs_tools.bag.metrics import segment_reference, segments  # noqa: E402
+from quad_msgs_tools.topics import MODE, POSITION_REF  # noqa: E402
 
 DPI = 120
 

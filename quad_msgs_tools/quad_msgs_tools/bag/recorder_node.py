@@ -42,7 +42,7 @@ the poll that took it: within one poll period (wall) of its arrival, and sim tim
 10000) and written with the first valid clock time.
 
 SIGINT and SIGTERM close the bag cleanly (metadata.yaml written, journal removed), exit code 0
-(Python signal handlers, see node_utils.StopOnSignal; exit 2 on a refused parameter).
+(Python signal handlers, see process.StopOnSignal; exit 2 on a refused parameter).
 A SIGKILL leaves a bag that ``quad-bag recover <bag>`` turns into a valid bag.
 """
 from __future__ import annotations
@@ -62,8 +62,9 @@ from quad_msgs_tools import paths, topics as T
 from quad_msgs_tools.bag.common import BagError
 from quad_msgs_tools.bag.record import BagWriter
 from quad_msgs_tools.diagnostics import DiagnosticsReporter, OK, WARN
-from quad_msgs_tools.node_utils import (ConfigError, declare_parameters, Param, run_node,
-                                       STOP, take_queued)
+from quad_msgs_tools.params import ConfigError, declare_parameters, Param
+from quad_msgs_tools.process import run_node, STOP
+from quad_msgs_tools.streams import take_queued
 
 MAX_PENDING = 10000
 
@@ -365,7 +366,7 @@ def _spin(node: RecorderNode, executor) -> None:
 def main(args=None) -> None:
     """Spin until SIGINT/SIGTERM, then close the bag: exit 0 (2 on a refused parameter).
 
-    node_utils.run_node destroys the node (which closes the bag) before rclpy shuts down, so
+    process.run_node destroys the node (which closes the bag) before rclpy shuts down, so
     the closing log line still reaches rosout. The SingleThreadedExecutor serves only timers
     and /clock here: the recording readers are polled, never executor callbacks."""
     import sys

@@ -73,8 +73,8 @@ from quad_msgs_tools import qos as Q
 from quad_msgs_tools.bag.common import BagError
 from quad_msgs_tools.bag.replay import matches, ReplayPlan
 from quad_msgs_tools.diagnostics import DiagnosticsReporter, OK, WARN
-from quad_msgs_tools.node_utils import (ConfigError, declare_parameters, Param, run_node,
-                                       stop_requested)
+from quad_msgs_tools.params import ConfigError, declare_parameters, Param
+from quad_msgs_tools.process import run_node, stop_requested
 from quad_msgs_tools.topics import CLOCK
 
 PARAMS = (

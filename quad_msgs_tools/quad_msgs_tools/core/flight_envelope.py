@@ -3,7 +3,7 @@
 One definition for the whole stack: the operator tools (goal, waypoints, scenario files), the
 navigation node (waypoints), the executive (goals) and the height and position layers
 (references) all take it from here, as the node parameters ``envelope.x_min_m`` ...
-``envelope.z_max_m`` (quad_msgs_tools.node_utils.ENVELOPE_PARAMS, defaults from this class). A
+``envelope.z_max_m`` (quad_msgs_tools.params.ENVELOPE_PARAMS, defaults from this class). A
 graph file's ``envelope:`` block sets them for every node of the run at once (the graph runner
 passes it to each node that declares them).
 

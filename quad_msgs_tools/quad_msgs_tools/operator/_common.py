@@ -11,10 +11,10 @@ from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from quad_msgs_tools import qos, topics
-from quad_msgs_tools.node_utils import (declare_parameters, envelope_from_params, Param,
-                                       run_node)
-from quad_msgs_tools.node_utils import ENVELOPE_PARAMS as NODE_ENVELOPE_PARAMS
-from quad_msgs_tools.node_utils import EXIT_CONFIG  # noqa: F401 - a refused parameter (2)
+from quad_msgs_tools.params import declare_parameters, envelope_from_params, Param
+from quad_msgs_tools.params import ENVELOPE_PARAMS as NODE_ENVELOPE_PARAMS
+from quad_msgs_tools.process import EXIT_CONFIG  # noqa: F401 - a refused parameter (2)
+from quad_msgs_tools.process import run_node
 from quad_msgs_tools.operator.mission_io import Envelope, InputError, Limits
 from quad_msgs_tools.paths import scenarios_dir
 

@@ -47,11 +47,12 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
 from quad_msgs_tools import diagnostics, qos, topics
-from quad_msgs_tools.node_utils import ConfigError, declare_parameters, Param, run_node
+from quad_msgs_tools.params import ConfigError, declare_parameters, Param
+from quad_msgs_tools.process import run_node
 from quad_msgs_tools.operator._common import resolve_operator_file
-from quad_msgs_tools.operator.joystick_sources import (DeviceLost, DeviceMap, InputError,
-                                                       JoyFrame, JsDevice, KeyboardMapper,
-                                                       KEYMAP_HELP, load_profile, NEUTRAL)
+from quad_msgs_tools.operator.joystick import (DeviceLost, DeviceMap, JoyFrame, JsDevice,
+                                               KeyboardMapper, KEYMAP_HELP, load_profile, NEUTRAL)
+from quad_msgs_tools.operator.mission_io import InputError
 
 PARAMS = [
     Param('source', 'keyboard', 'input source: device | keyboard | profile',

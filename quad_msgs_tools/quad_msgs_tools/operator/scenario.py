@@ -23,7 +23,7 @@ takeoff, land,     std_srvs/Trigger calls of the executive's services of the sam
 flip, failsafe
 mode               ``mode: position | fly_by_wire``: calls ``set_mode_position`` /
                    ``set_mode_fly_by_wire``
-joystick_profile   ``file: profiles/x.yaml`` (or inline ``rows``, see joystick_sources): the player
+joystick_profile   ``file: profiles/x.yaml`` (or inline ``rows``, see joystick.profile): the player
                    plays it on ``/joy`` from this entry's time
 =================  ==============================================================================
 
@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from quad_msgs_tools import topics
-from quad_msgs_tools.operator.joystick_sources import load_profile, parse_profile_yaml, Profile
+from quad_msgs_tools.operator.joystick import load_profile, parse_profile_yaml, Profile
 from quad_msgs_tools.operator.mission_io import (as_number, Envelope, InputError, Limits,
                                                  load_waypoints, mapping_child, read_text,
                                                  sequence_lines, validate_goal, validate_points,

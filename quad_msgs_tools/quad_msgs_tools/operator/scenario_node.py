@@ -65,8 +65,8 @@ from std_srvs.srv import Trigger
 
 from quad_msgs_tools import diagnostics, qos, topics
 from quad_msgs_tools.convert import pose_msg, stamp_to_ns
-from quad_msgs_tools.node_utils import (ConfigError, declare_parameters, Param, run_node,
-                                       stop_requested)
+from quad_msgs_tools.params import ConfigError, declare_parameters, Param
+from quad_msgs_tools.process import run_node, stop_requested
 from quad_msgs_tools.operator._common import (ENVELOPE_PARAMS, envelope_from, EXIT_INPUT,
                                               EXIT_OK, resolve_operator_file,
                                               split_args)

@@ -1,4 +1,4 @@
-"""quad-bag metrics on synthetic bags with known answers (analyze.py, no ROS)."""
+"""quad-bag metrics on synthetic bags with known answers (bag/load, metrics, report; no ROS)."""
 import csv
 import json
 import math
@@ -6,8 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from quad_msgs_tools.bag import analyze
 from quad_msgs_tools.bag.cli import run
+from quad_msgs_tools.bag.load import load_flight
+from quad_msgs_tools.bag.metrics import flight_metrics, hold_intervals, max_hold
+from quad_msgs_tools.bag.report import format_metrics
 from quad_msgs_tools.bag.synth import SyntheticBag
 
 S = 1_000_000_000
@@ -51,11 +53,11 @@ def flight_bag(tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def metrics(flight_bag):
-    return analyze.flight_metrics(analyze.load_flight(flight_bag))
+    return flight_metrics(load_flight(flight_bag))
 
 
 def test_load_flight_arrays(flight_bag):
-    f = analyze.load_flight(flight_bag)
+    f = load_flight(flight_bag)
     assert f.namespace == '/quad'
     assert len(f.odom) == 1001 and f.odom['pos'].shape == (1001, 3)
     assert f.motor_cmd['v'].shape == (1001, 4)
@@ -66,49 +68,49 @@ def test_load_flight_arrays(flight_bag):
 
 def test_metrics_known_answers(metrics):
     m = metrics
-    assert m['duration_s'] == pytest.approx(10.0)
-    tr = m['overall']['tracking']
-    assert tr['rms_m'] == pytest.approx(0.1, abs=1e-9)
-    assert tr['max_m'] == pytest.approx(0.1, abs=1e-9)
-    assert [s['mode'] for s in m['segments']] == ['POSITION', 'TRAJECTORY']
-    pos, traj = m['segments']
-    assert pos['duration_s'] == pytest.approx(5.0)
-    assert pos['tracking']['xy']['rms_m'] == pytest.approx(0.1, abs=1e-9)
-    assert pos['tracking']['z']['max_m'] == pytest.approx(0.0, abs=1e-9)
-    assert pos['tracking']['reference'] == 'position_ref'
+    assert m.duration_s == pytest.approx(10.0)
+    tr = m.overall.tracking
+    assert tr.rms_m == pytest.approx(0.1, abs=1e-9)
+    assert tr.max_m == pytest.approx(0.1, abs=1e-9)
+    assert [s.mode for s in m.segments] == ['POSITION', 'TRAJECTORY']
+    pos, traj = m.segments
+    assert pos.duration_s == pytest.approx(5.0)
+    assert pos.tracking.xy.rms_m == pytest.approx(0.1, abs=1e-9)
+    assert pos.tracking.z.max_m == pytest.approx(0.0, abs=1e-9)
+    assert pos.tracking.reference == 'position_ref'
     # a bag recorded before trajectory_ref existed: TRAJECTORY has no tracking numbers (the
     # goal is not what it tracked), the overall pools the POSITION segment only
-    assert traj['tracking']['reference'] == 'trajectory_ref'
-    assert traj['tracking']['rms_m'] is None and traj['tracking']['n'] == 0
-    assert tr['n'] == 500
+    assert traj.tracking.reference == 'trajectory_ref'
+    assert traj.tracking.rms_m is None and traj.tracking.n == 0
+    assert tr.n == 500
     # Energy: 4 rotors x 6 V x 2 A = 48 W; rotor 4 at 12 V for 1 s: +12 J; during [3,4) s
     # the rotors see 12 (13 clamped), 0 (-1 clamped), 6, 6 V: 48 W again. 10 s -> 492 J.
-    assert m['overall']['electrical_energy_j'] == pytest.approx(492.0, abs=0.01)
-    assert pos['electrical_energy_j'] == pytest.approx(5 * 48 + 12, abs=0.01)
+    assert m.overall.electrical_energy_j == pytest.approx(492.0, abs=0.01)
+    assert pos.electrical_energy_j == pytest.approx(5 * 48 + 12, abs=0.01)
     # E_u = (2^2 + 8^2) deg^2 x 10 s
-    assert m['overall']['control_effort']['e_u_deg2_s'] == pytest.approx(680.0, rel=1e-6)
-    assert m['overall']['control_effort']['tilt_saturated_s'] == pytest.approx(10.0, abs=1e-6)
-    sat = m['overall']['motor_saturation']
-    assert sat['any_s'] == pytest.approx(2.0, abs=1e-6)  # [1,2) at 12 V, [3,4) at 13/-1 V
-    assert sat['per_rotor_s'] == pytest.approx([1.0, 1.0, 0.0, 1.0], abs=1e-6)
-    assert sat['any_frac'] == pytest.approx(0.2, abs=1e-6)
-    assert m['overall']['peak_speed_xy_m_s'] == pytest.approx(0.5)
-    assert m['diagnostics_energy'] == {'/quad/plant_sim: energy_j': pytest.approx(480.25)}
+    assert m.overall.control_effort.e_u_deg2_s == pytest.approx(680.0, rel=1e-6)
+    assert m.overall.control_effort.tilt_saturated_s == pytest.approx(10.0, abs=1e-6)
+    sat = m.overall.motor_saturation
+    assert sat.any_s == pytest.approx(2.0, abs=1e-6)  # [1,2) at 12 V, [3,4) at 13/-1 V
+    assert sat.per_rotor_s == pytest.approx([1.0, 1.0, 0.0, 1.0], abs=1e-6)
+    assert sat.any_frac == pytest.approx(0.2, abs=1e-6)
+    assert m.overall.peak_speed_xy_m_s == pytest.approx(0.5)
+    assert m.diagnostics_energy == {'/quad/plant_sim: energy_j': pytest.approx(480.25)}
 
 
 def test_waypoint_reach(metrics):
     m = metrics
-    (wp,) = m['waypoints']
-    p0, p1 = wp['points']
-    assert p0['min_dist_m'] == pytest.approx(0.1, abs=1e-9)  # x = 1.1 at t = 0
-    assert p0['t_s'] == pytest.approx(0.0)
+    (wp,) = m.waypoints
+    p0, p1 = wp.points
+    assert p0.min_dist_m == pytest.approx(0.1, abs=1e-9)  # x = 1.1 at t = 0
+    assert p0.t_s == pytest.approx(0.0)
     # closest to (4, 3, 5): the path runs x = 1.1 .. 4.1 (z 5.1 after 5 s), y = 0
-    assert p1['min_dist_xy_m'] == pytest.approx(3.0, abs=1e-6)
+    assert p1.min_dist_xy_m == pytest.approx(3.0, abs=1e-6)
 
 
 def test_transitions(metrics):
     m = metrics
-    tr = [(round(x['t_s'], 6), x['topic'], x['from'], x['to']) for x in m['transitions']]
+    tr = [(round(x.t_s, 6), x.topic, x.from_state, x.to_state) for x in m.transitions]
     assert tr == [(0.0, 'height/state', None, 'CHANGE'), (0.0, 'mode', None, 'POSITION'),
                   (2.0, 'height/state', 'CHANGE', 'SETTLE'),
                   (4.0, 'height/state', 'SETTLE', 'HOVER'),
@@ -117,7 +119,7 @@ def test_transitions(metrics):
 
 def test_hold_never_bridges_a_gap():
     t = np.array([0.0, 0.01, 0.02, 5.0, 5.01])
-    dt = analyze.hold_intervals(t, 0.0, 10.0, analyze.max_hold(t))
+    dt = hold_intervals(t, 0.0, 10.0, max_hold(t))
     # median period 0.01 -> holds of at most 0.05 s; the 5 s gap is not counted
     assert dt.sum() == pytest.approx(0.01 + 0.01 + 0.05 + 0.01 + 0.05)
 
@@ -126,8 +128,36 @@ def test_cli_metrics_json_and_table(flight_bag, tmp_path, capsys):
     assert run(['-q', 'metrics', str(flight_bag), '--json', '-o', str(tmp_path / 'm.json')]) == 0
     m = json.loads((tmp_path / 'm.json').read_text())
     assert m['overall']['tracking']['rms_m'] == pytest.approx(0.1)
-    out = analyze.format_metrics(m)
+    typed = flight_metrics(load_flight(flight_bag))
+    assert m == typed.as_dict()
+    out = format_metrics(typed)
     assert 'POSITION' in out and 'TRAJECTORY' in out and 'height/state' in out
+
+
+def test_the_json_form_keeps_its_keys(metrics):
+    """as_dict() is what `quad-bag metrics --json` prints: its keys, in order, are a contract
+    (fly.py's summary, the system tests and saved metrics.json files read them)."""
+    d = metrics.as_dict()
+    assert list(d) == ['bag', 'duration_s', 'start_ns', 'namespace', 'time_base',
+                       'diagnostics_energy_key', 'overall', 'segments', 'waypoints',
+                       'transitions', 'diagnostics_energy']
+    window = ['t_start_s', 't_end_s', 'duration_s', 'tracking', 'electrical_energy_j',
+              'electrical_energy_diag_j', 'control_effort', 'motor_saturation',
+              'peak_speed_xy_m_s']
+    assert list(d['overall']) == window + ['path_deviation']
+    assert [list(s) for s in d['segments']] == [window + ['mode', 'path_deviation']] * 2
+    assert list(d['overall']['tracking']) == ['rms_m', 'max_m', 'n', 'xy', 'z', 'reference']
+    assert list(d['overall']['tracking']['xy']) == ['rms_m', 'max_m', 'n']
+    assert list(d['overall']['control_effort']) == ['e_u_deg2_s', 'tilt_saturated_s',
+                                                    'tilt_saturated_frac', 'covered_s']
+    assert list(d['overall']['motor_saturation']) == ['any_s', 'any_frac', 'per_rotor_s',
+                                                      'covered_s']
+    assert list(d['waypoints'][0]) == ['t_s', 'n', 'points']
+    assert list(d['waypoints'][0]['points'][0]) == ['index', 'waypoint', 'min_dist_m',
+                                                    'min_dist_xy_m', 't_s']
+    assert d['transitions'][0] == {'t_s': 0.0, 'topic': 'height/state', 'from': None,
+                                   'to': 'CHANGE'}
+    assert json.loads(json.dumps(d)) == d
 
 
 def test_cli_info_plot_export(flight_bag, tmp_path, capsys):
@@ -151,11 +181,13 @@ def test_cli_info_plot_export(flight_bag, tmp_path, capsys):
 
 
 def test_analysis_modules_import_no_ros():
-    """analyze/recover/export/plot/cli are usable without rclpy or message packages."""
+    """load/metrics/report/recover/export/plot/cli are usable without rclpy or message
+    packages."""
     import subprocess
     import sys
     code = ('import sys\n'
-            'import quad_msgs_tools.bag.analyze, quad_msgs_tools.bag.recover\n'
+            'import quad_msgs_tools.bag.load, quad_msgs_tools.bag.metrics\n'
+            'import quad_msgs_tools.bag.report, quad_msgs_tools.bag.recover\n'
             'import quad_msgs_tools.bag.export, quad_msgs_tools.bag.plot\n'
             'import quad_msgs_tools.bag.cli\n'
             'bad = [m for m in sys.modules if m.split(".")[0] == "rclpy"'
@@ -178,17 +210,17 @@ def test_path_deviation_diag_energy_and_header_time(tmp_path):
             b.odom(max(received, stamp), (0.01 * k, 0.2, 5.0), stamp_ns=stamp)
         for s in range(11):
             b.diagnostics(s * S, '/quad/plant_sim: plant', {'energy_j_total': 48.0 * s})
-    f = analyze.load_flight(path)
+    f = load_flight(path)
     assert f.time_base['odom'] == 'header'
     np.testing.assert_allclose(f.odom.t, np.arange(1001) * 0.01 + 0.001, atol=1e-9)
-    m = analyze.flight_metrics(f)
-    pos, traj = m['segments']
-    assert pos['path_deviation'] is None
-    assert traj['path_deviation']['rms_m'] == pytest.approx(0.2, abs=1e-9)
-    assert traj['path_deviation']['max_m'] == pytest.approx(0.2, abs=1e-9)
-    assert m['overall']['path_deviation']['n'] == traj['path_deviation']['n'] == 801
-    assert traj['electrical_energy_diag_j'] == pytest.approx(48.0 * 8, abs=1e-6)
-    assert m['overall']['electrical_energy_diag_j'] == pytest.approx(480.0, abs=1e-6)
+    m = flight_metrics(f)
+    pos, traj = m.segments
+    assert pos.path_deviation is None
+    assert traj.path_deviation.rms_m == pytest.approx(0.2, abs=1e-9)
+    assert traj.path_deviation.max_m == pytest.approx(0.2, abs=1e-9)
+    assert m.overall.path_deviation.n == traj.path_deviation.n == 801
+    assert traj.electrical_energy_diag_j == pytest.approx(48.0 * 8, abs=1e-6)
+    assert m.overall.electrical_energy_diag_j == pytest.approx(480.0, abs=1e-6)
 
 
 @pytest.fixture(scope='module')
@@ -222,23 +254,23 @@ def traj_bag(tmp_path_factory):
 
 
 def test_each_segment_is_scored_against_the_reference_it_tracks(traj_bag):
-    m = analyze.flight_metrics(analyze.load_flight(traj_bag))
-    pos, traj, fbw = m['segments']
-    assert pos['tracking']['reference'] == 'position_ref'
-    assert pos['tracking']['rms_m'] == pytest.approx(0.05, abs=1e-9)
+    m = flight_metrics(load_flight(traj_bag))
+    pos, traj, fbw = m.segments
+    assert pos.tracking.reference == 'position_ref'
+    assert pos.tracking.rms_m == pytest.approx(0.05, abs=1e-9)
     # TRAJECTORY: 0.1 m from trajectory_ref, although the goal (x = 2) is up to 2 m away
-    assert traj['tracking']['reference'] == 'trajectory_ref'
-    assert traj['tracking']['rms_m'] == pytest.approx(0.1, abs=1e-9)
-    assert traj['tracking']['max_m'] == pytest.approx(0.1, abs=1e-9)
-    assert traj['tracking']['n'] == 400
-    assert fbw['tracking']['reference'] == 'trajectory_ref'
-    assert fbw['tracking']['z']['rms_m'] == pytest.approx(0.2, abs=1e-9)
-    overall = m['overall']['tracking']
-    assert overall['reference'] == 'per segment' and overall['n'] == 801
-    assert overall['max_m'] == pytest.approx(0.2, abs=1e-9)
-    f = analyze.load_flight(traj_bag)
+    assert traj.tracking.reference == 'trajectory_ref'
+    assert traj.tracking.rms_m == pytest.approx(0.1, abs=1e-9)
+    assert traj.tracking.max_m == pytest.approx(0.1, abs=1e-9)
+    assert traj.tracking.n == 400
+    assert fbw.tracking.reference == 'trajectory_ref'
+    assert fbw.tracking.z.rms_m == pytest.approx(0.2, abs=1e-9)
+    overall = m.overall.tracking
+    assert overall.reference == 'per segment' and overall.n == 801
+    assert overall.max_m == pytest.approx(0.2, abs=1e-9)
+    f = load_flight(traj_bag)
     np.testing.assert_allclose(f.trajectory_ref['vel'][0], (-0.5, 0.0, 0.0), atol=1e-12)
-    text = analyze.format_metrics(m)
+    text = format_metrics(m)
     rows = {ln.split()[0]: ln for ln in text.splitlines()
             if ln.startswith(('POSITION', 'TRAJECTORY', 'FLY_BY_WIRE'))}
     assert ' goal ' in rows['POSITION:HOLD'] and ' traj ' in rows['TRAJECTORY']
@@ -246,7 +278,7 @@ def test_each_segment_is_scored_against_the_reference_it_tracks(traj_bag):
 
 
 def test_an_older_bag_shows_dashes_for_the_tracking_of_trajectory(flight_bag):
-    text = analyze.format_metrics(analyze.flight_metrics(analyze.load_flight(flight_bag)))
+    text = format_metrics(flight_metrics(load_flight(flight_bag)))
     row = [ln for ln in text.splitlines() if ln.startswith('TRAJECTORY')][0]
     cells = row.split()
     i = cells.index('traj')
@@ -261,7 +293,7 @@ def test_states_plot_draws_trajectory_ref_and_the_goal_only_where_tracked(traj_b
     def keep(fig):
         seen.setdefault('figs', []).append(fig)
     monkeypatch.setattr(plot.plt, 'close', keep)
-    flight = analyze.load_flight(traj_bag)
+    flight = load_flight(traj_bag)
     plot.plot_states(flight, tmp_path / 'states.png')
     plot.plot_path3d(flight, tmp_path / 'path3d.png')
     states, path3d = seen['figs']

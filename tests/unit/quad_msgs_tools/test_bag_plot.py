@@ -4,7 +4,7 @@ import itertools
 import pytest
 
 from quad_msgs_tools.bag import plot
-from quad_msgs_tools.bag.analyze import load_flight
+from quad_msgs_tools.bag.load import load_flight
 from quad_msgs_tools.bag.synth import SyntheticBag
 
 S = 1_000_000_000

@@ -10,7 +10,7 @@ import pytest
 
 from quad_msgs_tools import graph
 from quad_msgs_tools.core.flight_envelope import Envelope
-from quad_msgs_tools.node_utils import ConfigError, ENVELOPE_PARAMS, envelope_from_params
+from quad_msgs_tools.params import ConfigError, envelope_from_params, ENVELOPE_PARAMS
 
 REPO = Path(__file__).resolve().parents[3]
 

@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from quad_msgs_tools.operator import joystick_sources as js
+from quad_msgs_tools.operator import joystick as js
 from quad_msgs_tools.operator.mission_io import InputError
 
 
@@ -185,11 +185,47 @@ def test_profile_csv_refusals():
         js.parse_profile_csv('time_s,elevator\n0,0\n', 'p.csv')
 
 
+#: CSV text -> how its refusal starts: the file, and the row and line (or the line) where one is
+CSV_REFUSALS = {
+    'roll,time_s\n0,0\n': 'p.csv: line 1: header must start with time_s',
+    '# c\n\nTIME_S,roll,Roll\n0,0,0\n': 'p.csv: line 3: header must start',     # roll twice
+    'time_s,roll\n0,0\n\n1\n': 'p.csv: row 2 (line 4): expected 2 columns, got 1',
+    'time_s,roll\n0,0,\n': 'p.csv: row 1 (line 2): expected 2 columns, got 3',
+    'time_s,pitch\n0,up\n': "p.csv: row 1 (line 2): axes[1]='up' is not a number",
+    'time_s,pitch\n,0\n': "p.csv: row 1 (line 2): t='' is not a number",
+    'time_s,yaw\n0,1.5  # far\n': 'p.csv: row 1 (line 2): axes[2]=1.5 (yaw) is outside [-1, 1]',
+    'time_s,b2\n0,0.5\n': 'p.csv: row 1 (line 2): buttons[2]=0.5 (flip) is not 0 or 1',
+    'time_s,mode\n0,on\n': "p.csv: row 1 (line 2): buttons[3]='on' (mode) is not 0 or 1",
+    'time_s\n-1\n': 'p.csv: row 1 (line 2): t=-1 is negative',
+    't,throttle\n0,0\n0,0.5\n': 'p.csv: row 2 (line 3): t=0 is not after the previous row t=0',
+    'time_s,roll\n': 'p.csv: the profile has no rows',
+    '# nothing\n\n': 'p.csv: empty profile',
+    # quoting, now that the csv module reads the file
+    'time_s,roll\n0,"0.5\n': 'p.csv: line 2: malformed CSV (unexpected end of data)',
+    'time_s,roll\n0,"0.5" x\n': "p.csv: line 2: malformed CSV (',' expected after '\"')",
+    'time_s,roll\n0,"0.5\n1",0\n': 'p.csv: line 2: a quoted field runs on past the end',
+}
+
+
+@pytest.mark.parametrize('text', CSV_REFUSALS)
+def test_profile_csv_refusals_name_the_line(text):
+    with pytest.raises(InputError) as info:
+        js.parse_profile_csv(text, 'p.csv')
+    assert str(info.value).startswith(CSV_REFUSALS[text])
+
+
+def test_profile_csv_is_read_as_csv():
+    # quoted fields (as spreadsheets write them), spaces around fields, comments, aliases
+    p = js.parse_profile_csv('"time_s", "A1",b0 # hdr\n0,"0.5", 1\n\n2 ,-0.5,0\n', 'p.csv')
+    assert [(r.t_s, r.axes, r.buttons, r.line) for r in p.rows] == [
+        (0.0, (0.0, 0.5, 0.0, 0.0), (1, 0, 0, 0), 2), (2.0, (0.0, -0.5, 0.0, 0.0), (0,) * 4, 4)]
+
+
 def test_pure_operator_modules_do_not_import_ros():
     import subprocess
     import sys
     code = ('import sys\n'
-            'import quad_msgs_tools.operator.joystick_sources\n'
+            'import quad_msgs_tools.operator.joystick\n'
             'import quad_msgs_tools.operator.mission_io\n'
             'import quad_msgs_tools.operator.scenario\n'
             "bad = [m for m in sys.modules if m.split('.')[0] in ('rclpy', 'sensor_msgs', "

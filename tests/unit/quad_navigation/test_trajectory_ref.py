@@ -251,23 +251,25 @@ def _twin_bag(m, path):
 
 
 def test_bag_metrics_against_trajectory_ref_equal_the_twin(mission_3d, tmp_path):
-    from quad_msgs_tools.bag.analyze import flight_metrics, format_metrics, load_flight
+    from quad_msgs_tools.bag.load import load_flight
+    from quad_msgs_tools.bag.metrics import flight_metrics
+    from quad_msgs_tools.bag.report import format_metrics
     m = mission_3d
     n = _twin_bag(m, tmp_path / 'bag')
     met = flight_metrics(load_flight(tmp_path / 'bag'))
-    traj = [s for s in met['segments'] if s['mode'].startswith('TRAJECTORY')]
+    traj = [s for s in met.segments if s.mode.startswith('TRAJECTORY')]
     assert len(traj) == 1
-    tr = traj[0]['tracking']
-    assert tr['reference'] == 'trajectory_ref'
+    tr = traj[0].tracking
+    assert tr.reference == 'trajectory_ref'
     # the twin's own numbers: |p - trajectory_ref| over its TRAJECTORY ticks
     b, log = m.runner.log(), m.log()
     k = np.array([mm.startswith('TRAJECTORY') for mm in log.mode[:n]])
     e = np.linalg.norm(b.state[:n][k, 0:3] - log.trajectory_ref[:n][k, :3], axis=1)
-    assert tr['rms_m'] == pytest.approx(float(np.sqrt(np.mean(e ** 2))), abs=0.01)
-    assert tr['max_m'] == pytest.approx(float(e.max()), abs=0.01)
-    assert tr['n'] == pytest.approx(int(k.sum()), abs=2)
+    assert tr.rms_m == pytest.approx(float(np.sqrt(np.mean(e ** 2))), abs=0.01)
+    assert tr.max_m == pytest.approx(float(e.max()), abs=0.01)
+    assert tr.n == pytest.approx(int(k.sum()), abs=2)
     # and not the goal: against position_ref the same segment would be metres off
-    assert tr['max_m'] < 0.5
+    assert tr.max_m < 0.5
     text = format_metrics(met)
     row = [ln for ln in text.splitlines() if ln.startswith('TRAJECTORY')][0]
     assert ' traj ' in row, row
