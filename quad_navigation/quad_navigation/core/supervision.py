@@ -99,8 +99,14 @@ class StreamLimits:
 
 
 #: Per stream. The 100 Hz streams (odom, thrust_cmd, attitude_cmd; QoS deadline 50 ms): lost
-#: after 60 ms of sim time (six samples, and 50 ms of wall time), or 180 ms of wall time with
-#: >= 20 ms of sim. motor_cmd (500 Hz: the angle layer, the looping node in a flip; deadline
+#: after 60 ms of sim time (six samples, and 50 ms of wall time). The outer layers' wall rule
+#: needs those 60 ms of sim as well (it adds nothing to the sim rule, on purpose): the plant
+#: is lockstepped on the angle layer only, so a dead outer layer does not slow sim time, and a
+#: loaded machine that starves an outer layer for 180 ms of wall time while the plant advances
+#: 20 ms (two samples) is not a lost layer (a burner run of the suite declared height and
+#: position lost that way mid-flight). The plant's odom keeps 180 ms of wall with >= 20 ms of
+#: sim (its own loss is also said on wall time when sim time stops, node supervisor).
+#: motor_cmd (500 Hz: the angle layer, the looping node in a flip; deadline
 #: 10 ms): after 50 ms of sim (and 50 ms wall), or 180 ms of wall with >= 6 ms of sim (a dead
 #: angle layer slows the lockstepped plant to one 2 ms frame per 20 ms of wall time). Checked
 #: every 10 ms of wall time and on every executive tick, a loss is found within 100 ms of sim
@@ -111,9 +117,9 @@ class StreamLimits:
 STREAM_LIMITS: Dict[Supervised, StreamLimits] = {
     Supervised.PLANT: StreamLimits(0.06, 0.05, 0.18, 0.02),
     Supervised.ANGLE: StreamLimits(0.05, 0.05, 0.18, 0.006),
-    Supervised.HEIGHT: StreamLimits(0.06, 0.05, 0.18, 0.02),
-    Supervised.POSITION: StreamLimits(0.06, 0.05, 0.18, 0.02),
-    Supervised.NAVIGATION: StreamLimits(0.06, 0.05, 0.18, 0.02),
+    Supervised.HEIGHT: StreamLimits(0.06, 0.05, 0.18, 0.06),
+    Supervised.POSITION: StreamLimits(0.06, 0.05, 0.18, 0.06),
+    Supervised.NAVIGATION: StreamLimits(0.06, 0.05, 0.18, 0.06),
     Supervised.LOOPING: StreamLimits(0.05, 0.05, 0.18, 0.006),
 }
 

@@ -84,6 +84,22 @@ def test_monitor_wall_rule_needs_sim_time_to_advance():
     assert [n for n, _ in lost] == [Supervised.ANGLE] and 'wall time' in lost[0][1]
 
 
+@pytest.mark.parametrize('layer', [Supervised.HEIGHT, Supervised.POSITION,
+                                   Supervised.NAVIGATION])
+def test_an_outer_layer_starved_by_the_machine_is_not_lost(layer):
+    """Seen in a burner run of the suite: height and position silent for 181 / 276 ms of wall
+    time while the plant (lockstepped on the angle layer only) advanced 20 ms of sim time. A
+    dead outer layer does not slow sim time, so for them only the sim rule counts."""
+    lim = STREAM_LIMITS[layer]
+    mon = StreamMonitor()
+    mon.expect({layer: True}, 10.0, 50.0)
+    mon.sample(layer, 10.0, 50.0)
+    assert mon.check(10.02, 50.0 + 0.276) == []          # 20 ms sim, 276 ms wall: alive
+    assert mon.check(10.0 + lim.timeout_sim_s - 0.001, 50.0 + 5.0) == []
+    lost = mon.check(10.0 + lim.timeout_sim_s + 0.001, 50.0 + 5.0)   # then the sim rule
+    assert [n for n, _ in lost] == [layer]
+
+
 def test_a_newly_expected_stream_gets_its_full_timeout():
     lim = STREAM_LIMITS[Supervised.POSITION]
     mon = StreamMonitor()
