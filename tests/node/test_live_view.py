@@ -143,8 +143,12 @@ def test_live_view_serves_the_flying_vehicle(procs, node_logs, ros_env):
     for n in (len(scene), len(tf)):
         assert 0.6 * RATE_HZ * window <= n <= 1.1 * RATE_HZ * window + 1, (n, window)
 
-    # forwarded odom: the plant's bytes, in order, no gap
+    # forwarded odom: the plant's bytes, in order, no gap, from the first message the probe got
+    # too (the view's subscription can match the plant before the probe's: what the plant sent
+    # before that, the probe never saw)
     fwd = [m[1] for m in client.received('/quad/odom')]
+    seen = set(odom_raw)
+    fwd = fwd[next((i for i, m in enumerate(fwd) if m in seen), len(fwd)):]
     assert len(fwd) > 100
     k = odom_raw.index(fwd[0])
     assert fwd == odom_raw[k:k + len(fwd)]
