@@ -6,6 +6,7 @@ import os
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import pytest
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Joy
 
@@ -47,10 +48,19 @@ def test_profile_plays_on_sim_time_and_ends_neutral(tmp_path, node_logs, ros_env
                    'stale_timeout_s': 5.0}, node_logs, ros_env, use_sim_time=True)
     try:
         with RosProbe('joy_probe') as probe:
-            joys = probe.collect(Joy, '/joy', qos.COMMAND)
+            joys: list = []
+            matched = []      # the reader's matched-publisher count (QoS event): delivery is on
+            probe.node.create_subscription(
+                Joy, '/joy', joys.append, qos.COMMAND,
+                event_callbacks=SubscriptionEventCallbacks(
+                    matched=lambda st: matched.append(st.current_count)))
             diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
             clock_pub = probe.node.create_publisher(Clock, '/clock', qos.CLOCK)
             _wait_joy_publisher(probe, proc)
+            # the profile starts with the first clock: every /joy message from then on must
+            # reach the probe (a publisher seen in the graph is not yet a matched one; a slow
+            # clean-clone run lost the first second of the profile that way)
+            assert probe.spin_until(lambda: matched and matched[-1] > 0, 15.0), proc.output()
             assert probe.wait_for_subscribers(clock_pub, 15.0)
             sim = {'t_ns': 50_000_000_000}       # the sim clock starts at 50 s
 
