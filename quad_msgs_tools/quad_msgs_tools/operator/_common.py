@@ -13,7 +13,6 @@ from rclpy.utilities import remove_ros_args
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.params import declare_parameters, envelope_from_params, Param
 from quad_msgs_tools.params import ENVELOPE_PARAMS as NODE_ENVELOPE_PARAMS
-from quad_msgs_tools.process import EXIT_CONFIG  # noqa: F401 - a refused parameter (2)
 from quad_msgs_tools.process import run_node
 from quad_msgs_tools.operator.mission_io import Envelope, InputError, Limits
 from quad_msgs_tools.paths import scenarios_dir
@@ -21,6 +20,7 @@ from quad_msgs_tools.paths import scenarios_dir
 # Exit codes of the operator tools.
 EXIT_OK = 0
 EXIT_INPUT = 1        # a refused file/argument (message names the bad entry) or a failed request
+# 2: a refused parameter (process.EXIT_CONFIG, as every node)
 EXIT_NO_PEER = 3      # nobody subscribed / no service within the bounded wait
 
 SCENARIOS_DIR = scenarios_dir()
@@ -75,7 +75,8 @@ def run_request(name: str, argv: Sequence[str] | None, parser: argparse.Argument
     """The operator's one-shot request tools: validate, publish once after a match, exit.
 
     ``--dry-run`` (the parser must have it) validates and prints without publishing. Exit codes:
-    EXIT_OK, EXIT_INPUT (refused input, or interrupted), EXIT_CONFIG, EXIT_NO_PEER.
+    EXIT_OK, EXIT_INPUT (refused input, or interrupted), process.EXIT_CONFIG (2, a refused
+    parameter), EXIT_NO_PEER.
     """
     args, full = split_args(argv, parser)
 
