@@ -13,6 +13,7 @@ from pathlib import Path
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from experiments.common import ExperimentResult, experiment_main  # noqa: E402
+from quad_msgs_tools.core.limits import TILT_LIMIT_DEG  # noqa: E402
 
 NAME = 'table2_limits'
 FIGURE = 'Table 2'
@@ -33,7 +34,7 @@ def run() -> ExperimentResult:
         + ['' if v == 'POS' else mets[v]['ref_speed_max'] for v in e2.ALL_VARIANTS],
         ['speed: flown peak [m/s]', e2.SPEED_LIMIT_M_S]
         + [mets[v]['v_peak'] for v in e2.ALL_VARIANTS],
-        ['tilt: peak commanded |u| [deg] (clamped)', 8.0]
+        ['tilt: peak commanded |u| [deg] (clamped)', TILT_LIMIT_DEG]
         + [mets[v]['u_abs_max'] for v in e2.ALL_VARIANTS],
         ['tilt: time at the clamp [%]', '']
         + [mets[v]['sat_pct'] for v in e2.ALL_VARIANTS],
