@@ -24,6 +24,7 @@ import numpy as np
 
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from quad_msgs_tools.core.limits import TILT_LIMIT_DEG  # noqa: E402
 from experiments.common import (  # noqa: E402
     SQUARE, Check, ExperimentResult, experiment_main, lqt_tracking_error, saturated_fraction,
     tilt_cmd_deg, window)
@@ -128,7 +129,7 @@ def run() -> ExperimentResult:
                             f'{c["x_excursion_after"]:.3f} m, end {c["x_end"]:+.3f} m, '
                             f'max |u| {c["u_max_after_deg"]:.2f} deg',
                             c['x_excursion_after'] <= abs(c['x_plateau']) + 0.05
-                            and c['u_max_after_deg'] < 8.0 - 1e-6))
+                            and c['u_max_after_deg'] < TILT_LIMIT_DEG - 1e-6))
     p5, m5 = mets['k1=k2=1.05'], mets['k1=k2=0.95']
     r5 = p5['x_plateau'] / SPEC_FINAL_5PCT['k1=k2=1.05']
     r95 = m5['x_plateau'] / SPEC_FINAL_5PCT['k1=k2=0.95']

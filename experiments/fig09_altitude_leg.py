@@ -21,6 +21,7 @@ import numpy as np
 
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from quad_msgs_tools.core.limits import TILT_LIMIT_DEG  # noqa: E402
 from experiments.common import (Check, ExperimentResult, electrical_energy_j,  # noqa: E402
                                 experiment_main, figure, finish, window)
 from experiments.plots import plot_rotors, shade_states  # noqa: E402
@@ -135,7 +136,8 @@ def figures(res=None):
     att = np.degrees(b.attitude_ref_rad[j])
     axs[3].plot(tj, att[:, 1], 'C0', label='pitch reference, body frame (xy control)')
     axs[3].plot(tj, att[:, 0], 'C1', label='roll reference, body frame (xy control)')
-    axs[3].axhline(8.0, color='k', lw=0.6, ls=':', label='+-8 deg clamp')
+    axs[3].axhline(TILT_LIMIT_DEG, color='k', lw=0.6, ls=':',
+                   label=f'+-{TILT_LIMIT_DEG:g} deg clamp')
     axs[3].axhline(-8.0, color='k', lw=0.6, ls=':')
     axs[3].set_ylabel('tilt reference [deg]')
     axs[4].plot(tj, np.degrees(b.euler_rad[j, 2]), 'C0', label='yaw')

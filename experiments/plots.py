@@ -7,6 +7,7 @@ from typing import Dict, Optional, Sequence
 
 import numpy as np
 
+from quad_msgs_tools.core.limits import TILT_LIMIT_DEG  # noqa: E402
 from experiments.common import (SQUARE, figure, finish, legend_outside, tilt_cmd_deg,
                                 window)
 
@@ -208,7 +209,8 @@ def e2_control_figure(axis: int, title: str):
         # yaw 0: u_x = pitch reference, u_y = -roll reference (MODEL_SPEC 6.6)
         sig = u[:, 1] if axis == 0 else -u[:, 0]
         ax.plot(b.t_s[j] - t0, sig, e2.COLORS[v], lw=1.2, label=f'u_{name}')
-        ax.axhline(8.0, color='k', lw=0.7, ls='--', label='Table 2 limit +-8 deg')
+        ax.axhline(TILT_LIMIT_DEG, color='k', lw=0.7, ls='--',
+                   label=f'Table 2 limit +-{TILT_LIMIT_DEG:g} deg')
         ax.axhline(-8.0, color='k', lw=0.7, ls='--')
         if m.missions:
             ax.axvline(m.missions[0][1].handover_s, color='0.4', lw=0.7, ls='-.',

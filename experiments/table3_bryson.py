@@ -24,6 +24,7 @@ import numpy as np
 
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from quad_msgs_tools.core.limits import TILT_LIMIT_DEG  # noqa: E402
 from experiments.common import (Check, ExperimentResult, experiment_main,  # noqa: E402
                                 figure, finish, legend_outside, lqt_tracking_error, os4,
                                 progress_bar)
@@ -188,7 +189,8 @@ def figures(res=None):
     axs[0].set_ylabel('Q/R (x) [deg^2/m^2]')
     ax2 = axs[1]
     ax2.plot(range(1, len(umax) + 1), umax, 's-', color='C1', label='max |u_x| of each run')
-    ax2.axhline(8.0, color='k', ls='--', lw=0.8, label='Table 2: 8 deg')
+    ax2.axhline(TILT_LIMIT_DEG, color='k', ls='--', lw=0.8,
+                label=f'Table 2: {TILT_LIMIT_DEG:g} deg')
     ax2.set_xlabel('simulation run of the iteration')
     ax2.set_ylabel('max |u_x| [deg]')
     for w, label, c in ((vehicle.weights, 'iteration (11)', 'C0'),
