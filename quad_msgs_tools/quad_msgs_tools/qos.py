@@ -16,6 +16,10 @@
 - LATCHED: reliable, transient local, depth 1 -- state, mode, enable and planned_path topics:
   a late joiner sees the current value.
 - CLOCK: reliable, keep last 1 -- /clock (a stale sim time is never worth delivering).
+- OBSERVER: reliable, keep last 1000 -- a reader that watches a stream without acting on it (a
+  test probe, an analysis tool): a depth-10 reader descheduled for 70 ms on a loaded machine
+  loses 100 Hz samples at rtf 2 that the writer did send; it never works off a backlog it
+  acts on, so it may keep every sample.
 """
 from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
@@ -44,6 +48,9 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+OBSERVER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
 DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)

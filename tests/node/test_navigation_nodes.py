@@ -110,7 +110,10 @@ class Operator:
         self.traj = []      # trajectory_ref: (stamp [s], x, y, z, vx, vy, vz, mode label)
         self.angle_enable = probe.collect(Bool, '/quad/angle/enable', qos.LATCHED)
         self.diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
-        n.create_subscription(Odometry, '/quad/odom', self._on_odom, qos.SENSOR)
+        # the probe watches odom and trajectory_ref (OBSERVER, depth 1000): a clean-clone CI run
+        # once saw a 0.14 s hole in trajectory_ref's stamps that a depth-10 reader in a
+        # descheduled pytest process makes without the navigator skipping a tick
+        n.create_subscription(Odometry, '/quad/odom', self._on_odom, qos.OBSERVER)
         # the probe keeps every state of these latched topics, not only the last: beside two
         # CPU burners it once took looping/state's DONE only after DORMANT (3 ms later) had
         # replaced it in a reader history of 1 (the publishers' depth 1 is what a late joiner
@@ -124,7 +127,7 @@ class Operator:
         n.create_subscription(String, '/quad/navigation/state',
                               lambda m: self.nav_states.append(m.data), states)
         n.create_subscription(Path, '/quad/planned_path', self.plans.append, qos.LATCHED)
-        n.create_subscription(Odometry, '/quad/trajectory_ref', self._on_traj, qos.SENSOR)
+        n.create_subscription(Odometry, '/quad/trajectory_ref', self._on_traj, qos.OBSERVER)
         self.pub_goal = n.create_publisher(PoseStamped, '/quad/goal_pose', qos.COMMAND)
         self.pub_wp = n.create_publisher(Path, '/quad/waypoints', qos.COMMAND)
         self.pub_joy = n.create_publisher(Joy, '/joy', qos.COMMAND)
@@ -588,11 +591,21 @@ def test_goal_mission_land_and_refusals(nav_op):
       f'{op.t:.0f} s sim')
 
 
+def _land_if_airborne(op) -> None:
+    op.wait(lambda: op.mode == 'LANDED' or op.mode.startswith('POSITION:'), 180.0,
+            'LANDED or a position hold')
+    if op.mode != 'LANDED':
+        res = op.call('land')
+        assert res.success, res.message
+    op.wait_mode('LANDED', 120.0)
+
+
 def test_flip_then_failsafe(nav_op):
     t_wall = time.monotonic()
     op = nav_op
-    # one graph per module: it landed after the mission test; take off again
-    op.wait_mode('LANDED', 120.0)
+    # one graph per module: it landed after the mission test; take off again (if that test
+    # failed in the air, land first, so this test's own checks still run and report)
+    _land_if_airborne(op)
     # a goal sent during TAKE_OFF is queued (said so on /diagnostics) and sequenced when the
     # take-off completes, not refused or dropped
     x0, y0, _, yaw0 = op.pos
