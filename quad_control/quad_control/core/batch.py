@@ -69,8 +69,9 @@ from quad_control.core.position import PositionPDT1
 from quad_plant.core.params import Effects, VehicleParams
 from quad_plant.core.plant import Plant
 from quad_plant.core.rotation import euler_zyx_wxyz
-from quad_plant.core.sensors import SensorSuite, SensorSuiteConfig
-from quad_plant.core.wind import WindConfig, WindModel
+from quad_plant.core.environment import Environment
+from quad_plant.core.sensors import SensorSuite
+from quad_plant.core.wind import WindModel
 
 Hook = Callable[['BatchRunner', float], None]
 
@@ -226,41 +227,25 @@ class BatchRunner:
 
     # ---------------------------------------------------------------- realism set-up
     def _setup_realism(self, div, wind, sensors, estimator, angle_rate_hz: float) -> None:
-        if isinstance(wind, WindConfig):
-            wind = WindModel(wind)
-        if wind is not None and not isinstance(wind, WindModel):
-            raise TypeError('wind: need a WindConfig or WindModel')
-        if isinstance(sensors, SensorSuiteConfig):
-            sensors = SensorSuite(sensors)
-        if sensors is not None and not isinstance(sensors, SensorSuite):
-            raise TypeError('sensors: need a SensorSuiteConfig or SensorSuite')
         if estimator is not None and sensors is None:
             raise ValueError('estimator: needs sensors')
-        self.wind: Optional[WindModel] = wind
-        self.sensors: Optional[SensorSuite] = sensors
+        # wind and sensors: quad_plant.core.environment, the same glue the plant node steps
+        env = Environment(self.plant, self.dt_s, wind=wind, sensors=sensors,
+                          gravity_m_s2=self.params.gravity_m_s2)
+        if env.sensors is not None and env.imu_div != self._angle_div:
+            raise ValueError('sensors: the IMU rate must equal angle_rate_hz')
+        self.env = env
+        self.wind: Optional[WindModel] = env.wind
+        self.sensors: Optional[SensorSuite] = env.sensors
         self.estimator = estimator
-        self._realism = wind is not None or sensors is not None
+        self._realism = env.wind is not None or env.sensors is not None
         self._nav = None
         if not self._realism:
             return
-        self._wind_div = div(wind.config.update_rate_hz, 'wind update_rate_hz') if wind else 0
-        if sensors is not None:
-            if abs(sensors.config.imu.rate_hz - angle_rate_hz) > 1e-9:
-                raise ValueError('sensors: the IMU rate must equal angle_rate_hz')
-            self._pos_div = div(sensors.config.position.rate_hz, 'position sensor rate_hz')
-            self._hgt_div = (div(sensors.config.height.rate_hz, 'height sensor rate_hz')
-                             if sensors.height is not None else 0)
-        else:
-            self._pos_div = self._hgt_div = 0
-        divs = [self._angle_div, self._outer_div, self._log_div]
-        divs += [d for d in (self._wind_div, self._pos_div, self._hgt_div) if d]
         chunk = 0
-        for d in divs:
+        for d in [self._angle_div, self._outer_div, self._log_div] + env.divisors:
             chunk = math.gcd(chunk, d)
         self._real_chunk = chunk
-        self._imu_prev: Optional[np.ndarray] = None     # plant state at the last IMU sample
-        self._g = self.params.gravity_m_s2
-        self._wind_now = np.zeros(3)
         if estimator is not None:
             self._nav = np.full(25, np.nan)
             self._nav[0:13] = self.state[0:13]
@@ -433,7 +418,7 @@ class BatchRunner:
                 if k % ld == 0:
                     if realism:       # the truth, then what the controllers read
                         rows.append(self._row(t, s, euler_from_quat(s[6], s[7], s[8], s[9]))
-                                    + (None if est is None else m_s, self._wind_now.copy(),
+                                    + (None if est is None else m_s, self.env.wind_now_w_m_s.copy(),
                                        None if est is None else est.health.value))
                     else:
                         rows.append(self._row(t, s, eul))
@@ -447,48 +432,31 @@ class BatchRunner:
         self.state = s
 
     def _realism_tick(self, k: int, t: float, s: np.ndarray) -> list:
-        """Wind, sensors and estimator at plant step k (time t, state s).
+        """Wind, sensors (``self.env``) and the estimator at plant step k (time t, state s).
 
         Returns:
             the 13 values (pos, vel, quat, body rate) the controllers read, as floats.
         """
+        env = self.env
         sl = s[0:13].tolist()
-        if self._wind_div and k % self._wind_div == 0:
-            w = self.wind.update(t, sl[0:3], sl[3:6])
-            self.plant.set_wind(w)
-            self._wind_now = w
-        sen = self.sensors
-        if sen is None:
+        env.wind_tick(k, t, sl)
+        if env.sensors is None:
             return sl
         est = self.estimator
-        if k % self._angle_div == 0:
-            if self._imu_prev is None:
-                f_b = self.plant.outputs(s, self.voltages_v).specific_force_b_m_s2.tolist()
-                gyro, accel = sen.imu.sample_arrays(sl[10:13], f_b)
-            else:   # the mean specific force since the last sample (compiled, = the reference)
-                gyro, accel = sen.imu.sample_from_states(self._imu_prev, s,
-                                                         self._angle_div * self.dt_s, self._g)
-            self._imu_prev = s
-            if est is not None:
-                if not est.initialized:
-                    _, _, yaw = euler_from_quat(sl[6], sl[7], sl[8], sl[9])
-                    est.initialize(t, accel, sen.position.measure(t, s[0:3], yaw, latency_s=0.0))
-                est.predict_raw(t, gyro, accel)
-        pos = sen.position
-        if k % self._pos_div == 0 and pos.measurement_due(t):
-            _, _, yaw = euler_from_quat(sl[6], sl[7], sl[8], sl[9])
-            fixes = pos.update(t, s[0:3], yaw)
-        elif pos.pending:
-            fixes = pos.poll(t)
-        else:
-            fixes = ()
+        imu = env.imu_tick(k, s, self.voltages_v)
+        if imu is not None and est is not None:
+            gyro, accel = imu
+            if not est.initialized:     # taken to have run on the ground before t = 0
+                est.initialize(t, accel, env.sensors.position.measure(
+                    t, s[0:3], env.yaw_rad(sl), latency_s=0.0))
+            est.predict_raw(t, gyro, accel)
+        fixes = env.position_tick(k, t, sl)
         if est is not None:
             for fix in fixes:
                 est.update_position(fix)
-        if self._hgt_div and k % self._hgt_div == 0:
-            h = sen.height.update(t, sl[0:3], sl[6:10])
-            if h is not None and est is not None:
-                est.update_height(h)
+        h = env.height_tick(k, t, sl)
+        if h is not None and est is not None:
+            est.update_height(h)
         if est is None:
             return sl
         xl = est.xn[0:13].tolist()

@@ -725,3 +725,26 @@ class SensorSuite:
         self.imu = ImuModel(config.imu, g_imu)
         self.position = PositionSensor(config.position, g_pos)
         self.height = HeightSensor(config.height, g_h) if config.height is not None else None
+
+
+#: the height-sensor profile names a configuration takes ('none': no height sensor)
+HEIGHT_CHOICES = ('baro', 'none')
+
+
+def sensor_suite_config(position: str = 'mocap', height: str = 'baro',
+                        seed: int = 0) -> SensorSuiteConfig:
+    """The suite of a graph's ``sensors:`` block (plant_sim and the state estimator build the
+    same one): the BMI088 IMU, a position profile ('mocap' or 'gnss') and a height profile
+    ('baro', or 'none'); ``ValueError`` naming a bad entry. (The range finder has no variance
+    field in sensor_msgs/Range, so the graph does not offer it yet; the batch twin does.)"""
+    if position not in POSITION_PROFILES:
+        raise ValueError(f'sensors.position: must be one of {sorted(POSITION_PROFILES)}, got '
+                         f'{position!r}')
+    if height not in HEIGHT_CHOICES:
+        raise ValueError(f'sensors.height: must be one of {list(HEIGHT_CHOICES)}, got '
+                         f'{height!r}')
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f'sensors.seed: must be an integer >= 0, got {seed!r}')
+    return SensorSuiteConfig(position=POSITION_PROFILES[position],
+                             height=HEIGHT_PROFILES[height] if height != 'none' else None,
+                             seed=seed)
