@@ -23,6 +23,7 @@ setup(
             'executive=quad_navigation.executive_node:main',
             'navigation=quad_navigation.navigation_node:main',
             'looping=quad_navigation.looping_node:main',
+            'state_estimator=quad_navigation.state_estimator_node:main',
             'quad-sweep=quad_navigation.sweep_cli:main',
         ],
     },

@@ -260,6 +260,55 @@ def add_live_view(spec: dict) -> None:
         spec['nodes'].append(dict(LIVE_VIEW_NODE))
 
 
+#: the node a graph file's ``estimator: ekf`` (or --estimator ekf) adds after the plant: the
+#: error-state EKF between the plant's sensor models and the controllers (issue 11)
+ESTIMATOR_NODE = {'name': 'state_estimator', 'module': 'quad_navigation.state_estimator_node',
+                  'params': ['navigation.yaml']}
+ESTIMATOR_CHOICES = ('truth', 'ekf')
+#: the graph file's ``sensors:`` block: the plant's sensor models and the filter's tuning
+SENSOR_KEYS = {'position': 'mocap', 'height': 'baro', 'seed': 0}
+
+
+def add_estimator(spec: dict, path: Path | str = 'graph file') -> None:
+    """``estimator: ekf``: the plant runs its sensor models (``sensors.enabled``; the truth goes
+    to ground_truth/odom) and the state estimator, added right after the plant, publishes the
+    imu and odom every controller reads; the ``sensors:`` block (position mocap|gnss, height
+    baro|none, seed) goes to both. ``truth`` (the default): the controllers read the plant's
+    exact state, as before.
+
+    Raises:
+        GraphError: an unknown estimator or sensors entry (named).
+    """
+    kind = spec.get('estimator') or 'truth'
+    if kind not in ESTIMATOR_CHOICES:
+        raise GraphError(f'{path}: estimator: must be one of {", ".join(ESTIMATOR_CHOICES)}, '
+                         f'got {kind!r}')
+    block = spec.get('sensors') or {}
+    if not isinstance(block, dict) or set(block) - set(SENSOR_KEYS):
+        raise GraphError(f'{path}: sensors: a mapping of {", ".join(SENSOR_KEYS)}, got '
+                         f'{block!r}')
+    if kind != 'ekf':
+        return
+    from quad_plant.core.sensors import sensor_suite_config
+    values = {**SENSOR_KEYS, **block}
+    try:
+        sensor_suite_config(values['position'], values['height'], values['seed'])
+    except ValueError as exc:
+        raise GraphError(f'{path}: {exc}') from None
+    names = [n['name'] for n in spec['nodes']]
+    if 'plant_sim' not in names:
+        raise GraphError(f'{path}: estimator: ekf needs a plant_sim node')
+    if 'state_estimator' not in names:
+        spec['nodes'].insert(names.index('plant_sim') + 1, dict(ESTIMATOR_NODE))
+    for n in spec['nodes']:
+        if n['name'] == 'plant_sim':
+            n['set'] = {**n.get('set', {}), 'sensors.enabled': True,
+                        **{f'sensors.{k}': v for k, v in values.items()}}
+        elif n['name'] == 'state_estimator':
+            n['set'] = {**n.get('set', {}), 'sensors.position': values['position'],
+                        'sensors.height': values['height']}
+
+
 def prepare(spec: dict, overrides: dict[str, dict]) -> tuple[list[str], list[str]]:
     """Mark managed nodes (autostart false, hold_sim_time, wait_for_nodes); return the managed
     names in activation order and the standalone nodes the run waits to be ready."""
@@ -614,6 +663,9 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
     ap.add_argument('--vehicle', help='the vehicle file (a name such as os4 or a path; '
                     'replaces the graph file\'s "vehicle"); --set vehicle.FIELD=VALUE '
                     'overrides one of its fields')
+    ap.add_argument('--estimator', choices=ESTIMATOR_CHOICES,
+                    help='ekf: fly on the state estimator and the plant\'s sensor models; '
+                         'truth: on the exact state (replaces the graph file\'s "estimator")')
     ap.add_argument('--run-dir', help='output folder (default ros2_ws/bags/<name>_<time>)')
     ap.add_argument('--composed', action='store_true',
                     help='flight nodes in one process with one executor')
@@ -631,6 +683,9 @@ def run_graph(argv: list[str] | None = None) -> RunResult:
         if args.live_view:
             spec['live_view'] = True
         add_live_view(spec)
+        if args.estimator:
+            spec['estimator'] = args.estimator
+        add_estimator(spec, args.graph)
         overrides = _parse_overrides(args.set)
         if args.scenario:
             path = resolve_scenario(args.scenario, spec['_envelope'])

@@ -20,6 +20,10 @@
   test probe, an analysis tool): a depth-10 reader descheduled for 70 ms on a loaded machine
   loses 100 Hz samples at rtf 2 that the writer did send; it never works off a backlog it
   acts on, so it may keep every sample.
+- INTEGRATOR: reliable, keep last 100 -- a reader that integrates every sample of a stream (the
+  state estimator's IMU and sensors: a lost IMU sample is a lost increment of the attitude):
+  0.2 s of a 500 Hz stream rides out a descheduled reader, and the filter works off the
+  backlog in stamp order.
 """
 from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
@@ -51,6 +55,9 @@ CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 OBSERVER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
+INTEGRATOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
 DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)

@@ -30,6 +30,18 @@ TRAJECTORY_REF = 'trajectory_ref'
 TRAJECTORY_REF_ACCEL = 'trajectory_ref/accel'
 #: the plant's vehicle description (std_msgs/String, latched): every node checks its own
 VEHICLE = 'vehicle'
+#: the plant's exact state (nav_msgs/Odometry, 100 Hz) for analysis, the recorder and the
+#: metrics; no controller subscribes to it (issue 11)
+GROUND_TRUTH_ODOM = 'ground_truth/odom'
+#: the sensor models of plant_sim (when its sensors are on): the raw IMU (sensor_msgs/Imu, no
+#: orientation), the position sensor (geometry_msgs/PoseWithCovarianceStamped, stamped at the
+#: measurement time, published after its latency) and the barometer (sensor_msgs/FluidPressure)
+#: or the range finder (sensor_msgs/Range)
+SENSOR_IMU = 'sensors/imu'
+SENSOR_POSITION = 'sensors/position'
+SENSOR_HEIGHT = 'sensors/height'
+#: the state estimator's health (std_msgs/String, latched): INITIALIZING, OK, STALE, DIVERGED
+ESTIMATOR_STATE = 'estimator/state'
 
 # Layers switched by the executive: '<layer>/enable' (std_msgs/Bool) and '<layer>/state'.
 # (LAYERS: quad_msgs_tools.core.layers, the one definition)
@@ -64,5 +76,6 @@ BODY_FRAME = 'base_link'
 QUAD_TOPICS = (
     ODOM, IMU, ROTOR_STATE, MOTOR_CMD, THRUST_CMD, ATTITUDE_CMD, POSITION_REF, VELOCITY_REF,
     MODE, GOAL_POSE, WAYPOINTS, PLANNED_PATH, TRAJECTORY_REF, TRAJECTORY_REF_ACCEL, VEHICLE,
+    GROUND_TRUTH_ODOM, SENSOR_IMU, SENSOR_POSITION, SENSOR_HEIGHT, ESTIMATOR_STATE,
     *(enable_topic(x) for x in LAYERS), *(state_topic(x) for x in LAYERS),
 )

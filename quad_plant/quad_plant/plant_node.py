@@ -15,6 +15,19 @@ Publishes
                                                     effort = motor current [A]
     vehicle              std_msgs/String (latched)  the vehicle flown: a complete vehicle file
                                                     with its hash (every node checks its own)
+  with ``sensors.enabled`` (the graph's ``estimator: ekf``; issue 11) the controllers' imu and
+  odom come from the state estimator instead, and the plant publishes its sensor models
+  (quad_plant.core.environment, the batch twin's law) and the truth:
+    sensors/imu          sensor_msgs/Imu            ``imu_rate_hz``: gyro + accelerometer with
+                                                    noise, bias walk and misalignment (BMI088);
+                                                    no orientation (REP 145)
+    sensors/position     geometry_msgs/PoseWithCovarianceStamped  the position sensor
+                                                    (``sensors.position``: mocap 100 Hz / 1 mm /
+                                                    5 ms, gnss 10 Hz / 0.1 m / 50 ms), stamped at
+                                                    the measurement, published after its latency
+    sensors/height       sensor_msgs/FluidPressure  the barometer (50 Hz, 0.1 m, bias walk)
+    ground_truth/odom    nav_msgs/Odometry          ``odom_rate_hz``: the exact state (analysis,
+                                                    recorder, metrics; no controller reads it)
     /diagnostics         diagnostic_msgs/DiagnosticArray: refused/clamped commands, command
                          timeout (motors off), loop latency p50/p99, achieved real-time factor,
                          electrical energy per rotor, messages published per stream
@@ -28,6 +41,14 @@ Parameters (ros2_ws/config/plant.yaml; all read-only after start)
     rotor_scale [k1..k4]         static-characteristic scale per rotor (imbalance, paper 5.3)
     effects.<name>               ground_effect, descent_effects, body_drag, hub_forces,
                                  rolling_moments, gyroscopic
+    wind.speed_m_s, wind.direction_deg (blowing FROM, clockwise from north), wind.turbulence
+                                 (none|light|moderate|severe, MIL-F-8785C Dryden), wind.seed:
+                                 the wind of quad_plant.core.wind through the rotor and body
+                                 aerodynamics (read-only)
+    sensors.enabled, sensors.position (mocap|gnss), sensors.height (baro|none), sensors.seed
+                                 the sensor models above (read-only; the graph's ``sensors:``)
+    sensors.position_stream      false: the position sensor's stream is lost (nothing measured
+                                 or published) -- a fault to inject at run time
     real_time_factor             1 = real time; larger runs faster (paced, never faster)
     integration_dt_s             fixed RK4 step (default 0.001)
     imu_rate_hz, odom_rate_hz, clock_period_s
@@ -70,6 +91,7 @@ from quad_msgs_tools.lifecycle import ManagedNode, VEHICLE_FILE
 from quad_msgs_tools.params import ConfigError, Param
 from quad_msgs_tools.process import run_node, stop_requested
 from quad_plant.core import state as st
+from quad_plant.environment_io import ENVIRONMENT_PARAMS, PlantEnvironment
 from quad_plant.core.params import Effects
 from quad_plant.core.plant import Plant
 
@@ -118,6 +140,7 @@ def _params_spec() -> list[Param]:
               'Hold sim time (publishing the state) until set false; the graph runner releases '
               'it once every node is active'),
     ]
+    spec += ENVIRONMENT_PARAMS     # wind and sensors (quad_plant.environment_io)
     for f in dataclasses.fields(Effects):
         spec.append(Param(f'effects.{f.name}', True, f'Plant effect on/off: {f.name}',
                           read_only=True))
@@ -189,8 +212,13 @@ class PlantSim(ManagedNode):
         self.wall_start: float | None = None
 
         self.pub_clock = self.pub(Clock, topics.CLOCK, qos.CLOCK)
-        self.pub_imu = self.pub(Imu, topics.IMU, qos.SENSOR_PUB)
-        self.pub_odom = self.pub(Odometry, topics.ODOM, qos.SENSOR_PUB)
+        # wind and sensors (quad_plant.environment_io; the law: core.environment, the twin's)
+        self.env = PlantEnvironment(self, self.plant, self.dt_s, v, self.params.gravity_m_s2)
+        sensors = self.env.sensors_on   # the controllers read the estimator's imu and odom
+        self.pub_imu = self.pub(Imu, topics.SENSOR_IMU if sensors else topics.IMU,
+                                qos.SENSOR_PUB)
+        self.pub_odom = self.pub(Odometry, topics.GROUND_TRUTH_ODOM if sensors else topics.ODOM,
+                                 qos.SENSOR_PUB)
         self.pub_rotor = self.pub(JointState, topics.ROTOR_STATE, qos.SENSOR_PUB)
         self.pub_vehicle = self.pub(String, topics.VEHICLE, qos.LATCHED)
         # who may command the motors (quad_msgs_tools.integrity): a foreign publisher is
@@ -299,8 +327,11 @@ class PlantSim(ManagedNode):
                 wall0 = time.monotonic() - self.step_count * self.dt_s / self.rtf
                 if self.wall_start is None:
                     self.wall_start = time.monotonic()
+            realism = self.env.active
             for _ in range(self.steps_per_imu):
                 self._check_timeout()
+                if realism:             # wind and sensors at this step, then the step
+                    self.env.tick(self.step_count, self.x, self.voltages)
                 self.x = self.plant.step(self.x, self.voltages, self.dt_s)
                 self.step_count += 1
                 self.t_ns = round(self.step_count * self.dt_s * 1e9)
@@ -374,17 +405,21 @@ class PlantSim(ManagedNode):
         self.published['clock'] += 1
 
     def _publish_imu(self) -> None:
-        out = self.plant.outputs(self.x, self.voltages)
-        msg = Imu()
-        msg.header.stamp = ns_to_stamp(self.t_ns)
-        msg.header.frame_id = topics.BODY_FRAME
-        msg.orientation = quat_to_msg(self.x[st.QUAT])
-        w = self.x[st.OMEGA_B]
-        msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (
-            float(w[0]), float(w[1]), float(w[2]))
-        f = out.specific_force_b_m_s2
-        msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = (
-            float(f[0]), float(f[1]), float(f[2]))
+        if self.env.sensors_on:         # the IMU model's sample of this step (sensors/imu)
+            msg = self.env.imu_msg(self.step_count, self.x, self.voltages,
+                                   ns_to_stamp(self.t_ns))
+        else:
+            out = self.plant.outputs(self.x, self.voltages)
+            msg = Imu()
+            msg.header.stamp = ns_to_stamp(self.t_ns)
+            msg.header.frame_id = topics.BODY_FRAME
+            msg.orientation = quat_to_msg(self.x[st.QUAT])
+            w = self.x[st.OMEGA_B]
+            msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = (
+                float(w[0]), float(w[1]), float(w[2]))
+            f = out.specific_force_b_m_s2
+            msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = (
+                float(f[0]), float(f[1]), float(f[2]))
         self.imu_wall[self.t_ns] = time.monotonic()
         if len(self.imu_wall) > 200:
             for k in sorted(self.imu_wall)[:100]:

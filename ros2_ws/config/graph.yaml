@@ -18,6 +18,12 @@ vehicle: os4
 # serve the flight live to Foxglove on ws://127.0.0.1:8765 (or: fly.sh --live-view); optional:
 # the view's end never ends the flight
 live_view: false
+# what the controllers read (issue 11): truth -- the plant's exact imu and odom; ekf -- the plant
+# runs its sensor models (BMI088 IMU, a position sensor, a barometer; the truth goes to
+# ground_truth/odom) and the state estimator (an error-state EKF) publishes imu and odom
+# (or: fly.sh --estimator ekf). The sensors of "ekf": position mocap|gnss, height baro|none, seed
+estimator: truth
+# sensors: {position: mocap, height: baro, seed: 0}
 driver: scenario
 startup_timeout_s: 300.0
 nodes:

@@ -79,3 +79,11 @@
     rotation_timeout_s: 1.5
     level_tilt_deg: 5.0
     level_rate_rad_s: 0.5
+
+# the state estimator (graph file "estimator: ekf"; quad_navigation/state_estimator_node.py):
+# sensors.position / sensors.height come from the graph file's one "sensors:" block (the plant's)
+/**/state_estimator:
+  ros__parameters:
+    use_sim_time: true
+    odom_rate_hz: 100.0            # odom on the IMU stamps (the plant's odom rate)
+    diagnostics_period_s: 1.0

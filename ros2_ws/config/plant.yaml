@@ -16,6 +16,18 @@
     effects.hub_forces: true
     effects.rolling_moments: true
     effects.gyroscopic: true
+    # wind (quad_plant/core/wind.py): steady + MIL-F-8785C Dryden turbulence, seeded; it acts
+    # through the rotors' and the body's air-relative velocity
+    wind.speed_m_s: 0.0
+    wind.direction_deg: 0.0               # blowing FROM, clockwise from north (ENU +y)
+    wind.turbulence: none                 # none | light | moderate | severe
+    wind.seed: 0
+    # the sensor models: set by the graph file's "estimator: ekf" / "sensors:" block
+    sensors.enabled: false
+    sensors.position: mocap               # mocap (100 Hz, 1 mm, 5 ms) | gnss (10 Hz, 0.1 m, 50 ms)
+    sensors.height: baro                  # baro | none
+    sensors.seed: 0
+    sensors.position_stream: true         # false at run time: the position sensor's stream is lost
     real_time_factor: 1.0        # 1 = real time; e.g. 5.0 runs five times faster
     integration_dt_s: 0.001      # RK4 at 1 kHz
     imu_rate_hz: 500.0

@@ -18,16 +18,17 @@ SCENE = 'live/scene'
 TF = 'live/tf'
 LIVE_ONLY = (SCENE, TF)
 
-# Topics that other work may add (issue 11): forwarded and drawn when they appear.
-# trajectory_ref (issue 14) is in the recorder's default set (topics.QUAD_TOPICS).
-GROUND_TRUTH_ODOM = 'ground_truth/odom'
+# Topics that other work may add: forwarded and drawn when they appear.
+# trajectory_ref (issue 14) and ground_truth/odom (issue 11) are in the recorder's default set
+# (topics.QUAD_TOPICS).
+GROUND_TRUTH_ODOM = T.GROUND_TRUTH_ODOM
 TRAJECTORY_REF = T.TRAJECTORY_REF
 WIND = 'wind'
-OPTIONAL_TOPICS = (GROUND_TRUTH_ODOM, WIND)
+OPTIONAL_TOPICS = (WIND,)
 
-# Forwarded by default: the recorder's default set without the 500 Hz imu (DESIGN.md: an
-# outer-loop reader must not take a 500 Hz stream), plus the optional topics above.
-FORWARD_TOPICS = tuple(t for t in T.QUAD_TOPICS if t != T.IMU) + (
+# Forwarded by default: the recorder's default set without the 500 Hz imu streams (DESIGN.md:
+# an outer-loop reader must not take a 500 Hz stream), plus the optional topics above.
+FORWARD_TOPICS = tuple(t for t in T.QUAD_TOPICS if t not in (T.IMU, T.SENSOR_IMU)) + (
     T.DIAGNOSTICS, T.JOY) + OPTIONAL_TOPICS
 # Forwarded as their latest value once per view tick instead of every message: motor_cmd runs
 # at the imu rate (500 Hz); a person reads voltages at the view rate just as well.
