@@ -49,6 +49,9 @@ Subscribes
     navigation/state   std_msgs/String (transient local)  PLANNED gates execute_mission, DONE
                                                    ends it
     looping/state      std_msgs/String (transient local)  drives the LOOPING sub-states
+    estimator/state    std_msgs/String (transient local)  the state estimator's health (with
+                                                   ``estimator: ekf``): STALE or DIVERGED is a
+                                                   lost ESTIMATOR (the fault table), OK its return
     planned_path       nav_msgs/Path (transient local)  plan start (guard) and end (hold after it,
                                                        at its z when the plan's z moves)
     goal_pose          geometry_msgs/PoseStamped       a position request (GOAL event)
@@ -89,6 +92,7 @@ from quad_navigation.core.executive import Event, LAYERS, PositionRequest
 from quad_navigation.core.executive_controller import (ExecutiveConfig, ExecutiveController,
                                                        VehicleSample)
 from quad_navigation.core.fly_by_wire import apply_deadband, FlyByWireConfig, StickInput
+from quad_navigation.core.estimator import Health
 from quad_navigation.core.supervision import Supervised
 from quad_navigation.node_common import (attitude_cmd_msg, Freshness, parse_odom,
                                          report_core_diag)
@@ -223,6 +227,8 @@ class ExecutiveNode(ManagedNode):
         self.sub(String, topics.state_topic('navigation'), self._on_nav, qos.LATCHED)
         self.sub(String, topics.state_topic('looping'), self._on_loop, qos.LATCHED)
         self.sub(Path, topics.PLANNED_PATH, self._on_plan, qos.LATCHED)
+        self.estimator_health = ''      # no estimator in the graph: nothing is published
+        self.sub(String, topics.ESTIMATOR_STATE, self._on_estimator, qos.LATCHED)
         self.sub(PoseStamped, topics.GOAL_POSE, self._on_goal, qos.COMMAND)
         if c['joy.enabled']:
             self.sub(Joy, topics.JOY, self._on_joy, qos.COMMAND)
@@ -242,8 +248,10 @@ class ExecutiveNode(ManagedNode):
         self.timer(1.0 / c['rate_hz'], self._tick)
         # lifecycle states of the layers take-off needs and of the supervised nodes, and the
         # supervised streams (quad_navigation.supervisor)
-        supervised = {node: c[f'supervision.{node.value}'] for node in Supervised} \
-            if c['supervision.enabled'] else {}
+        # (the estimator is supervised by its health, estimator/state, not by a stream: its
+        # odom is the PLANT's stream)
+        supervised = {node: c[f'supervision.{node.value}'] for node in Supervised
+                      if node is not Supervised.ESTIMATOR} if c['supervision.enabled'] else {}
         supervised = {k: v for k, v in supervised.items() if v}
         self.supervisor = NodeSupervisor(
             self, supervised, list(c['takeoff_nodes']) + list(supervised.values()),
@@ -373,7 +381,26 @@ class ExecutiveNode(ManagedNode):
         self.get_logger().info(f'{node.value} back: {why}')
         self._apply_outputs()
 
+    def _estimator_supervision(self) -> None:
+        """The estimator's last health (latched), applied on every tick: STALE / DIVERGED is a
+        lost ESTIMATOR until it reports OK again (a restarted executive hears it again)."""
+        if not self.cfg['supervision.enabled']:
+            return
+        health = self.estimator_health
+        lost = Supervised.ESTIMATOR in self.ctl.lost
+        if health in (Health.STALE.value, Health.DIVERGED.value) and not lost:
+            self._node_lost(Supervised.ESTIMATOR, f'state_estimator reports {health}')
+        elif health == Health.OK.value and lost:
+            self._node_back(Supervised.ESTIMATOR, 'state_estimator reports OK')
+
     # --- inputs ----------------------------------------------------------------------------
+    def _on_estimator(self, msg: String) -> None:
+        if msg.data not in {h.value for h in Health}:
+            self.diag.report_throttled(DiagnosticStatus.ERROR, f'estimator/state refused: '
+                                       f'unknown health {msg.data[:40]!r}', name='estimator')
+            return
+        self.estimator_health = msg.data
+
     def _on_odom(self, msg: Odometry) -> None:
         try:
             o = parse_odom(msg, self.stamp_now_s())
@@ -478,6 +505,7 @@ class ExecutiveNode(ManagedNode):
             return
         now = self.now_s()
         self.supervisor.check()
+        self._estimator_supervision()
         went_stale = self.odom_fresh.check(now)
         fresh = self.ctl.state is not None and self.odom_fresh.fresh(now)
         sticks, yaw_stick = self._sticks()

@@ -64,6 +64,10 @@ __all__ = [
 NAV_DT_S = 0.01     # layer-4 rate (100 Hz, DESIGN timing)
 LOOP_DT_S = 0.002   # looping automaton rate while a flip runs (angle-layer rate)
 
+#: the fault that loses the position sensor's stream (the plant node's sensors.position_stream
+#: false); with sensors and an estimator only
+POSITION_SENSOR = 'position_sensor'
+
 
 # ------------------------------------------------------------------------------ timetable
 @dataclass
@@ -284,9 +288,10 @@ class MissionRunner:
         initial_mode: Mode.POSITION (the paper's airborne start, holding the initial pose) or
             Mode.LANDED (a take-off entry flies it up, as in the node graph).
         faults: (t_kill_s, node, t_restart_s or None): the node ('angle', 'height',
-            'position', 'navigation', 'looping', 'executive') dies at t_kill_s -- its output freezes, as a
-            killed process's last message stays applied -- and, if given, is restarted (fresh
-            state) at t_restart_s. The supervision (quad_navigation.core.supervision) detects the
+            'position', 'navigation', 'looping', 'executive') dies at t_kill_s -- its output
+            freezes, as a killed process's last message stays applied -- and, if given, is
+            restarted (fresh state) at t_restart_s; 'position_sensor' (with sensors and an
+            estimator) loses the position sensor's stream until t_restart_s. The supervision (quad_navigation.core.supervision) detects the
             loss from the frozen stream exactly as the executive node does, and the executive
             applies the fault table; the restart is reported back as the node's lifecycle
             reaching 'active' again. A dead executive ticks nothing (the layers keep their last
@@ -537,6 +542,9 @@ class MissionRunner:
                     self._killed.append((t_kill, node))
                     self.dead.add(node)
                     self.events.append((t, 'fault', 'KILL', True, node))
+                    if node == POSITION_SENSOR:  # the plant node's sensors.position_stream
+                        self._position_stream(False)
+                        continue
                     if node == 'height':         # its last thrust_cmd stays applied
                         r.set_thrust(r.thrust_cmd_n)
                     elif node in ('position', 'navigation'):    # its last attitude_cmd
@@ -545,6 +553,9 @@ class MissionRunner:
             if node in self.dead and t_back is not None and t >= t_back - 1e-9:
                 self.dead.discard(node)
                 self.events.append((t, 'fault', 'RESTART', True, node))
+                if node == POSITION_SENSOR:
+                    self._position_stream(True)
+                    continue
                 if node == 'height':             # a new process: a fresh automaton
                     h = r.height
                     r.height = type(h)(h.gains, h.characteristic, rate_hz=1.0 / h.dt_s,
@@ -554,6 +565,12 @@ class MissionRunner:
                     continue
                 self.executive.node_back(Supervised(node), t)
                 self._apply_executive(t)
+
+    def _position_stream(self, on: bool) -> None:
+        sensors = self.runner.sensors
+        if sensors is None or self.runner.estimator is None:
+            raise ValueError(f'fault {POSITION_SENSOR!r}: needs sensors and an estimator')
+        sensors.position.enabled = on
 
     def _restart_executive(self, t: float) -> None:
         """The executive node restarted: ExecutiveController.resume from the first state
@@ -591,6 +608,23 @@ class MissionRunner:
             self.executive.node_lost(node, t, why)
             self._apply_executive(t)
 
+    def _supervise_estimator(self, t: float) -> None:
+        """The executive node's estimator/state rule (executive_node._estimator_supervision):
+        STALE / DIVERGED is a lost ESTIMATOR until the estimator reports OK again."""
+        est = self.runner.estimator
+        if est is not None:
+            health = est.health.value
+            lost = Supervised.ESTIMATOR in self.executive.lost
+            if health in ('STALE', 'DIVERGED') and not lost:
+                why = f'state_estimator reports {health}'
+                self.losses.append((t, Supervised.ESTIMATOR.value, why))
+                self.events.append((t, 'supervision', 'LOST', True, Supervised.ESTIMATOR.value))
+                self.executive.node_lost(Supervised.ESTIMATOR, t, why)
+                self._apply_executive(t)
+            elif health == 'OK' and lost:
+                self.executive.node_back(Supervised.ESTIMATOR, t)
+                self._apply_executive(t)
+
     # -------------------------------------------------------------- one navigation tick
     def _nav_tick(self, t: float) -> None:
         if self.faults:
@@ -601,6 +635,8 @@ class MissionRunner:
                 self._nav_layer(t, self._sample(t))
                 return
             self._supervise(t)
+        if 'executive' not in self.dead:
+            self._supervise_estimator(t)
         # 1. the operator: timetable entries due, the joystick
         while self._next_entry < len(self.timetable) and \
                 self.timetable[self._next_entry].t_s <= t + 1e-9:

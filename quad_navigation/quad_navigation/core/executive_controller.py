@@ -56,6 +56,9 @@ SUBSTATE_SEP = ':'
 LOOP_OPEN_LOOP = ('LIFT_OFF', 'SPIN', 'SPINNING', 'COUNTER_SPIN')
 #: looping/state values that mean the closed loop (angle + height) must come back on.
 LOOP_CLOSED_LOOP = ('CONTROL_ACTIVATION', 'ABORTED')
+#: the modes whose position or navigation layer flies on the estimate of the position: a lost
+#: estimate (Supervised.ESTIMATOR) switches them off there
+ESTIMATE_MODES = (Mode.TAKE_OFF, Mode.POSITION, Mode.LANDING, Mode.FLY_BY_WIRE, Mode.TRAJECTORY)
 
 
 @dataclass(frozen=True)
@@ -394,9 +397,11 @@ class ExecutiveController:
         self._log('warning', f'{node.value} lost ({why}): {resp.value}')
         x, y, z, _ = self.current_pose()
         _, _, _, ryaw = self.ref_or_pose()
-        if resp is Response.LEVEL_HOLD:
+        if resp is Response.LEVEL_HOLD and node is Supervised.POSITION:
             # at once: the executive brakes and levels (DEGRADED); the goal being sequenced is
-            # kept for a layer that was only late; confirmed, the vehicle holds where it is
+            # kept for a layer that was only late; confirmed, the vehicle holds where it is.
+            # (A lost estimate, ESTIMATOR, switches the position and navigation layers off
+            # while it lasts: _mode_enables; degraded() then holds too.)
             self.degraded_since = t_s
         elif resp is Response.ABORT_FLIP:
             self._confirm(node, t_s)
@@ -415,6 +420,8 @@ class ExecutiveController:
         if resp is Response.LEVEL_HOLD:
             if mode is Mode.TAKE_OFF:
                 self.request(Event.TAKEOFF_DONE, t_s)
+            elif mode in (Mode.FLY_BY_WIRE, Mode.TRAJECTORY):   # (ESTIMATOR) hold, then land
+                self.request(Event.SET_POSITION, t_s)
             x, y, z, _ = self.current_pose()
             _, _, _, ryaw = self.ref_or_pose()
             self.pos_hold = True
@@ -458,14 +465,33 @@ class ExecutiveController:
             self.degraded_since = None
             if self.exe.mode is Mode.POSITION and confirmed:
                 self.hold(x, y, z, ryaw)      # (a layer only late carries on with the goal)
+        elif node is Supervised.ESTIMATOR:
+            if self.exe.mode is Mode.POSITION and confirmed:
+                self.hold(x, y, z, ryaw)      # at the estimate of now, not the drifted goal
         elif node is Supervised.HEIGHT and confirmed:
             rx, ry, _, ryaw = self.ref_or_pose()
             self.set_ref(rx, ry, z, ryaw, force=True)   # from where it is now (a descent
             #                                              goes on from here at land_rate)
 
     def degraded(self) -> bool:
-        """The position layer is lost and the executive holds the attitude itself."""
-        return self.degraded_since is not None and Supervised.POSITION in self.lost
+        """The position layer is lost, or the estimate of the position (ESTIMATOR) in a mode
+        that flies on it: the executive holds the attitude itself."""
+        if self.degraded_since is not None and Supervised.POSITION in self.lost:
+            return True
+        return self.estimate_lost()
+
+    def estimate_lost(self) -> bool:
+        """The state estimator reports no usable position (STALE, DIVERGED) in a mode whose
+        position or navigation layer flies on it: they are switched off (_mode_enables)."""
+        return Supervised.ESTIMATOR in self.lost and self.exe.mode in ESTIMATE_MODES
+
+    def degraded_for_s(self, t_s: float) -> float:
+        """How long the degraded hold has lasted [s] (0 when not degraded)."""
+        if self.degraded_since is not None and Supervised.POSITION in self.lost:
+            return t_s - self.degraded_since
+        if self.estimate_lost():
+            return t_s - self.lost_since.get(Supervised.ESTIMATOR, t_s)
+        return 0.0
 
     # --- transitions: the table's actions --------------------------------------------------
     def _on_transition(self, res: TransitionResult, t_s: float) -> None:
@@ -539,6 +565,9 @@ class ExecutiveController:
                     mode in (Mode.FLY_BY_WIRE, Mode.TRAJECTORY) or
                     (mode is Mode.POSITION and self.pos_hold)):
                 return 'NAVIGATION_LOST'
+            if self.estimate_lost() and mode in (Mode.TAKE_OFF, Mode.FLY_BY_WIRE,
+                                                 Mode.TRAJECTORY):
+                return 'ESTIMATOR_LOST'
         if mode in (Mode.POSITION, Mode.LANDING) and self.degraded():
             return 'DEGRADED'
         if mode is Mode.POSITION:
@@ -574,7 +603,11 @@ class ExecutiveController:
             out = layer_enables(Mode.POSITION)
             out['looping'] = True
             return out
-        return layer_enables(mode)
+        out = layer_enables(mode)
+        if self.estimate_lost():       # no position estimate: only the executive holds it
+            out['position'] = False
+            out['navigation'] = False
+        return out
 
     # --- the periodic step -----------------------------------------------------------------
     def sticks_active(self, sticks: StickInput, yaw_stick: float) -> bool:
@@ -625,8 +658,9 @@ class ExecutiveController:
             elif mode is Mode.LOOPING:
                 self._looping_watch(t_s)
         if self.exe.mode is Mode.POSITION and self.degraded() and \
-                t_s - self.degraded_since >= self.cfg.degraded_land_after_s:
-            self._diag('ERROR', 'supervision', 'position layer not back within '
+                self.degraded_for_s(t_s) >= self.cfg.degraded_land_after_s - 1e-9:
+            what = 'position estimate' if self.estimate_lost() else 'position layer'
+            self._diag('ERROR', 'supervision', f'{what} not back within '
                        f'{self.cfg.degraded_land_after_s:g} s: landing')
             self.request(Event.LAND, t_s)
         self._confirm_losses(t_s)

@@ -37,6 +37,8 @@ class Supervised(str, enum.Enum):
     POSITION = 'position'      # attitude_cmd in POSITION
     NAVIGATION = 'navigation'  # attitude_cmd in FLY_BY_WIRE / TRAJECTORY
     LOOPING = 'looping'        # motor_cmd in the open-loop states of a flip
+    ESTIMATOR = 'estimator'    # estimator/state (the state estimator's health, not a stream):
+    #                            STALE (no position fix) or DIVERGED; its odom is PLANT's
 
 
 class Response(str, enum.Enum):
@@ -76,6 +78,12 @@ def _table() -> Dict[Tuple[Supervised, Mode], Response]:
     for mode in (m.LOOPING, m.FAILSAFE):
         t[(s.POSITION, mode)] = r.REPORT
         t[(s.NAVIGATION, mode)] = r.REPORT
+    # the estimate of the position drifts (the IMU still holds the attitude, the barometer the
+    # height): the position and navigation layers are switched off, the executive brakes level
+    for mode in (m.TAKE_OFF, m.POSITION, m.LANDING, m.FLY_BY_WIRE, m.TRAJECTORY):
+        t[(s.ESTIMATOR, mode)] = r.LEVEL_HOLD
+    for mode in (m.LOOPING, m.FAILSAFE):   # the flip is open loop; FAILSAFE needs no position
+        t[(s.ESTIMATOR, mode)] = r.REPORT
     return t
 
 

@@ -35,6 +35,10 @@ def test_the_responses_the_issue_names(mode):
         assert fault_response(Supervised.NAVIGATION, mode) is Response.HOLD_POSITION
     want = Response.ABORT_FLIP if mode is Mode.LOOPING else Response.REPORT
     assert fault_response(Supervised.LOOPING, mode) is want
+    # a lost estimate of the position: the position/navigation layers off, the executive
+    # brakes level on the IMU-propagated estimate; the flip (open loop) and FAILSAFE need none
+    want = Response.REPORT if mode in (Mode.LOOPING, Mode.FAILSAFE) else Response.LEVEL_HOLD
+    assert fault_response(Supervised.ESTIMATOR, mode) is want
 
 
 def test_on_the_ground_a_loss_is_only_reported():
@@ -191,6 +195,68 @@ def test_navigation_lost_in_fly_by_wire_holds_the_position():
     p = b.position_m
     j = b.t_s >= 10.0
     assert np.max(np.linalg.norm(p[j] - p[-1], axis=1)) < 0.05      # stopped and held
+    _safe(b)
+
+
+# ---------------------------------------------------------------------- the estimator
+def _fly_on_estimator(restart=None, joystick=None, t_end=25.0):
+    """The twin on the sensors and the state estimator; the position sensor's stream is lost
+    at 5 s (the plant node's sensors.position_stream false) and, if given, back at restart."""
+    from quad_navigation.core import batch_mission as bm
+    from quad_navigation.core.estimator import EstimatorConfig, StateEstimator
+    from quad_plant.core.params import os4_params
+    from quad_plant.core.sensors import SensorSuiteConfig
+    sensors = SensorSuiteConfig(seed=2)
+    est = StateEstimator(EstimatorConfig.from_sensors(sensors))
+    m = bm.MissionRunner(os4_params(), [], joystick=joystick, initial_position_m=(0, 0, 3.0),
+                         faults=[(5.0, bm.POSITION_SENSOR, restart)], sensors=sensors,
+                         estimator=est)
+    m.run_until(t_end)
+    return m, m.runner.log()
+
+
+def test_position_fixes_lost_lands_level_on_the_imu_and_the_barometer():
+    m, b = _fly_on_estimator(t_end=25.0)
+    (t_lost, node, why), = m.losses
+    timeout = m.runner.estimator.config.position_timeout_s
+    assert node == 'estimator' and 'STALE' in why
+    assert 5.0 + timeout - 0.01 <= t_lost <= 5.0 + timeout + 0.03
+    assert _labels(m) == ['POSITION:HOLD', 'POSITION:DEGRADED', 'LANDING:DEGRADED', 'LANDED']
+    t_land = [t for t, label in m.mode_labels if label == 'LANDING:DEGRADED'][0]
+    assert t_land == pytest.approx(t_lost + 10.0, abs=0.05)
+    j = (b.t_s >= 5.0) & (b.t_s < t_land)
+    assert np.max(np.abs(b.position_m[j, 2] - 3.0)) < 0.1     # the barometer holds the height
+    p5 = b.position_m[int(np.searchsorted(b.t_s, 5.0)), :2]
+    drift = np.linalg.norm(b.position_m[j, :2] - p5, axis=1).max()
+    assert 0.05 < drift < 1.0      # braked level on the estimate: it drifts, slowly
+    _safe(b)
+    assert b.position_m[-1, 2] < 0.05
+
+
+def test_position_fixes_back_hold_where_the_vehicle_is():
+    m, b = _fly_on_estimator(restart=9.0, t_end=14.0)
+    assert _labels(m) == ['POSITION:HOLD', 'POSITION:DEGRADED', 'POSITION:HOLD']
+    p, k5, k9 = b.position_m, int(np.searchsorted(b.t_s, 5.0)), int(np.searchsorted(b.t_s, 9.0))
+    # it stops where the fixes found it (braking from the drift's 0.06 m/s), not back home
+    assert np.max(np.linalg.norm(p[k9:] - p[k9], axis=1)) < 0.15
+    assert np.linalg.norm(p[-1, :2] - p[k5, :2]) > 0.15
+    assert np.max(np.abs(p[k9:, 2] - 3.0)) < 0.05
+    _safe(b)
+
+
+def test_position_fixes_lost_in_fly_by_wire_stop_the_pilot_and_hold():
+    from quad_navigation.core.fly_by_wire import StickInput
+    m, b = _fly_on_estimator(joystick=lambda t: StickInput(x=0.5) if 2.0 <= t < 30 else None,
+                             t_end=9.0)
+    assert _labels(m) == ['POSITION:HOLD', 'FLY_BY_WIRE:ACTIVE', 'FLY_BY_WIRE:ESTIMATOR_LOST',
+                          'POSITION:DEGRADED']
+    t_lost = m.losses[0][0]
+    t_hold = [t for t, label in m.mode_labels if label == 'POSITION:DEGRADED'][0]
+    assert t_hold - t_lost == pytest.approx(m.executive.cfg.loss_confirm_s, abs=0.03)
+    en = m.executive.enables()
+    assert not en['position'] and not en['navigation'] and en['height'] and en['angle']
+    v = np.hypot(*b.velocity_m_s[b.t_s >= 8.0, :2].T)
+    assert v.max() < 0.2            # the pilot's 0.5 stick no longer flies it: braked
     _safe(b)
 
 
