@@ -31,16 +31,17 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 
 from quad_msgs_tools.bag.common import BagError, check_bag_dir, Progress
-from quad_msgs_tools.topics import (ATTITUDE_CMD, DIAGNOSTICS, MOTOR_CMD, NAMESPACE, ODOM,
-                                    PLANNED_PATH, POSITION_REF, ROTOR_NAMES, ROTOR_STATE,
-                                    THRUST_CMD, TRAJECTORY_REF, WAYPOINTS)
+from quad_msgs_tools.topics import (ATTITUDE_CMD, DIAGNOSTICS, GROUND_TRUTH_ODOM, MOTOR_CMD,
+                                    NAMESPACE, ODOM, PLANNED_PATH, POSITION_REF, ROTOR_NAMES,
+                                    ROTOR_STATE, THRUST_CMD, TRAJECTORY_REF, WAYPOINTS)
 from quad_plant.core.rotation import euler_zyx_many, quat_rotate_many
 
 # Streams whose header stamp is the sim time of the state they carry or were computed from
 # (DESIGN.md): their samples are placed at the header stamp when it is in the bag's clock domain
 # (median |stamp - bag time| below HEADER_MAX_OFFSET_S), else at the bag (receive) time. A
 # loaded recorder receives in bursts; the stamps keep 500 Hz commands aligned with the state.
-HEADER_TIME_ROLES = (ODOM, ROTOR_STATE, MOTOR_CMD, ATTITUDE_CMD, THRUST_CMD, TRAJECTORY_REF)
+HEADER_TIME_ROLES = (ODOM, ROTOR_STATE, MOTOR_CMD, ATTITUDE_CMD, THRUST_CMD, TRAJECTORY_REF,
+                     GROUND_TRUTH_ODOM)
 HEADER_MAX_OFFSET_S = 1.0
 
 
@@ -70,7 +71,10 @@ class Flight:
     Attributes:
         odom: ``pos`` (N,3) world ENU [m], ``quat`` (N,4) [w,x,y,z] body->world, ``rpy`` (N,3)
             roll/pitch/yaw [rad] (ZYX), ``vel_b`` (N,3) body FLU [m/s], ``vel_w`` (N,3) [m/s],
-            ``omega_b`` (N,3) body rates [rad/s].
+            ``omega_b`` (N,3) body rates [rad/s]: what the controllers read (the plant's exact
+            state, or with ``estimator: ekf`` the state estimator's estimate).
+        ground_truth: the plant's exact state (``ground_truth/odom``, fields as ``odom``): only
+            in flights on the state estimator (empty otherwise: odom is the truth).
         position_ref: ``pos`` (N,3) [m], ``yaw`` (N,) [rad].
         trajectory_ref: ``pos`` (N,3) [m], ``vel`` (N,3) world [m/s], ``yaw`` (N,) [rad]: the
             instantaneous reference layer 4 tracked (empty in bags recorded before it existed).
@@ -96,6 +100,8 @@ class Flight:
     topics: dict[str, tuple[str, int]]
     odom: Series = field(default_factory=lambda: _empty(pos=3, quat=4, rpy=3, vel_b=3, vel_w=3,
                                                         omega_b=3))
+    ground_truth: Series = field(default_factory=lambda: _empty(pos=3, quat=4, rpy=3, vel_b=3,
+                                                                vel_w=3, omega_b=3))
     position_ref: Series = field(default_factory=lambda: _empty(pos=3, yaw=0))
     trajectory_ref: Series = field(default_factory=lambda: _empty(pos=3, vel=3, yaw=0))
     attitude_cmd: Series = field(default_factory=lambda: _empty(rpy=3))
@@ -113,6 +119,12 @@ class Flight:
     @property
     def duration_s(self) -> float:
         return max(0.0, (self.end_ns - self.start_ns) * 1e-9)
+
+    @property
+    def vehicle(self) -> Series:
+        """The vehicle's true state: ``ground_truth`` when the bag has it (a flight on the
+        state estimator), else ``odom`` (which then is the plant's exact state)."""
+        return self.ground_truth if len(self.ground_truth) else self.odom
 
 
 # -- reading ------------------------------------------------------------------------------
@@ -214,7 +226,8 @@ def _storage_id(path: Path) -> str:
 
 def _find_namespace(topics: dict[str, tuple[str, int]]) -> str:
     odoms = [t for t, (typ, _) in topics.items()
-             if t.endswith('/' + ODOM) and typ == 'nav_msgs/msg/Odometry']
+             if t.endswith('/' + ODOM) and not t.endswith('/' + GROUND_TRUTH_ODOM)
+             and typ == 'nav_msgs/msg/Odometry']
     if odoms:
         ns = odoms[0][:-len(ODOM) - 1]
         return ns or '/'
@@ -271,7 +284,7 @@ def _load(reader: AnyReader, path: Path, progress: bool, namespace: str | None) 
     fl = Flight(path=path, start_ns=start, end_ns=end, namespace=ns, topics=topics)
     name = {rel: topic_name(rel, ns) for rel in
             (ODOM, ROTOR_STATE, MOTOR_CMD, THRUST_CMD, ATTITUDE_CMD, POSITION_REF, WAYPOINTS,
-             PLANNED_PATH, DIAGNOSTICS, TRAJECTORY_REF)}
+             PLANNED_PATH, DIAGNOSTICS, TRAJECTORY_REF, GROUND_TRUTH_ODOM)}
     role = {v: k for k, v in name.items()}
     prefix = ns.rstrip('/') + '/'
     wanted = []
@@ -301,7 +314,7 @@ def _load(reader: AnyReader, path: Path, progress: bool, namespace: str | None) 
             b.setdefault('hs', []).append(
                 (st.sec * 1_000_000_000 + st.nanosec - start) * 1e-9 if (st.sec or st.nanosec)
                 else math.nan)
-        if r in (ODOM, TRAJECTORY_REF):
+        if r in (ODOM, TRAJECTORY_REF, GROUND_TRUTH_ODOM):
             p, o = msg.pose.pose.position, msg.pose.pose.orientation
             v = msg.twist.twist.linear
             w = msg.twist.twist.angular
@@ -386,13 +399,16 @@ def _load(reader: AnyReader, path: Path, progress: bool, namespace: str | None) 
     def times(r: str) -> np.ndarray:
         return np.asarray(buf.get(r, {}).get('t', []), dtype=float)
 
+    def odometry(r: str) -> Series:
+        q = arr(r, 'quat', 4)
+        vb = arr(r, 'vel_b', 3)
+        return Series(times(r), {'pos': arr(r, 'pos', 3), 'quat': q, 'rpy': euler_zyx_many(q),
+                                 'vel_b': vb, 'vel_w': quat_rotate_many(q, vb),
+                                 'omega_b': arr(r, 'omega_b', 3)})
     if ODOM in buf:
-        q = arr(ODOM, 'quat', 4)
-        vb = arr(ODOM, 'vel_b', 3)
-        fl.odom = Series(times(ODOM), {'pos': arr(ODOM, 'pos', 3), 'quat': q,
-                                       'rpy': euler_zyx_many(q), 'vel_b': vb,
-                                       'vel_w': quat_rotate_many(q, vb),
-                                       'omega_b': arr(ODOM, 'omega_b', 3)})
+        fl.odom = odometry(ODOM)
+    if GROUND_TRUTH_ODOM in buf:
+        fl.ground_truth = odometry(GROUND_TRUTH_ODOM)
     if TRAJECTORY_REF in buf:    # world / world: the twist is the world velocity
         fl.trajectory_ref = Series(times(TRAJECTORY_REF), {
             'pos': arr(TRAJECTORY_REF, 'pos', 3), 'vel': arr(TRAJECTORY_REF, 'vel_b', 3),

@@ -10,7 +10,8 @@
   a segment tracks), ``transitions`` (``Transition``);
 - over a window [t0, t1): ``tracking_error`` (``TrackingError``), ``electrical_energy`` and
   ``diag_energy`` [J], ``control_effort`` (``ControlEffort``), ``motor_saturation``
-  (``MotorSaturation``), ``path_deviation`` (``ErrorStats``); all of them: ``window_metrics``
+  (``MotorSaturation``), ``path_deviation`` (``ErrorStats``), ``estimation_error``
+  (``EstimationError``: a flight on the state estimator); all of them: ``window_metrics``
   (``WindowMetrics``);
 - the flight: ``waypoint_reach`` (``WaypointReach``), ``flight_metrics`` (``FlightMetrics``);
 - signal helpers: ``max_hold``, ``hold_intervals``, ``zoh_lookup``.
@@ -18,6 +19,10 @@
 Field names carry their unit (``rms_m``, ``electrical_energy_j``, ``e_u_deg2_s``). Every
 result's ``as_dict()`` is JSON-serialisable (a non-finite number becomes None) and keeps the
 keys and order ``quad-bag metrics --json`` prints.
+
+A flight on the state estimator (``estimator: ekf``) records the plant's exact state on
+``ground_truth/odom``: tracking, speed, waypoints and path deviation are then the truth's
+(``Flight.vehicle``), and ``estimation`` holds the estimate's (odom's) error against it.
 
 Signals are held (zero-order hold) between samples; a hold never lasts longer than
 ``max_hold`` (a disabled layer publishes nothing, and a gap must not count as a long constant
@@ -111,6 +116,23 @@ class TrackingError(_Result):
 
 
 @dataclass(frozen=True)
+class EstimationError(_Result):
+    """The state estimator's error: odom (the estimate) against ground_truth/odom (the plant's
+    exact state) at the same header stamps, ``n`` pairs: position (3D ``position``, ``xy``,
+    ``z``) [m], world velocity [m/s], attitude (the angle of the rotation between the two)
+    [deg]."""
+
+    position: ErrorStats
+    xy: ErrorStats
+    z: ErrorStats
+    velocity_rms_m_s: float | None
+    velocity_max_m_s: float | None
+    attitude_rms_deg: float | None
+    attitude_max_deg: float | None
+    n: int
+
+
+@dataclass(frozen=True)
 class ControlEffort(_Result):
     """E_u = ∫ (u_x² + u_y²) dt [deg²·s] of the tilt commands, the time at the tilt limit [s]
     and its fraction of ``covered_s`` (the time attitude_cmd covers [s]); None without it."""
@@ -149,6 +171,7 @@ class WindowMetrics(_Result):
     peak_speed_xy_m_s: float | None
     mode: str | None = None
     path_deviation: ErrorStats | None = None
+    estimation: EstimationError | None = None
 
     def as_dict(self) -> dict[str, Any]:
         d = super().as_dict()
@@ -307,7 +330,7 @@ def _reference_at(r: Series, t: np.ndarray, moving: bool) -> tuple[np.ndarray, n
 
 def _offsets(flight: Flight, t0: float, t1: float, reference: str) -> np.ndarray:
     """(K,3) odom - ``reference`` [m] at the odom samples in [t0, t1) that have one."""
-    o = flight.odom
+    o = flight.vehicle
     r = flight.trajectory_ref if reference == TRAJECTORY_REF else flight.position_ref
     if len(o) == 0 or len(r) == 0:
         return np.zeros((0, 3))
@@ -316,9 +339,42 @@ def _offsets(flight: Flight, t0: float, t1: float, reference: str) -> np.ndarray
     return o['pos'][sel][valid] - ref[valid]
 
 
+#: an estimate and a truth sample this close in header time are the same instant [s]
+SAME_STAMP_S = 5e-4
+
+
+def estimation_error(flight: Flight, t0: float, t1: float) -> EstimationError | None:
+    """odom (the estimate) against ground_truth over [t0, t1), at the stamps both have; None
+    for a bag without ground_truth (odom is the truth)."""
+    g, o = flight.ground_truth, flight.odom
+    if len(g) == 0:
+        return None
+    sel = np.flatnonzero((g.t >= t0) & (g.t < t1))
+    k = np.zeros(0, dtype=int)
+    if len(o) and sel.size:        # the odom sample nearest in time to each truth sample
+        tg = g.t[sel]
+        hi = np.clip(np.searchsorted(o.t, tg), 0, len(o) - 1)
+        lo = np.clip(hi - 1, 0, len(o) - 1)
+        k = np.where(np.abs(o.t[lo] - tg) < np.abs(o.t[hi] - tg), lo, hi)
+        same = np.abs(o.t[k] - tg) <= SAME_STAMP_S
+        sel, k = sel[same], k[same]
+    else:
+        sel = k
+    d = o['pos'][k] - g['pos'][sel]
+    dv = np.linalg.norm(o['vel_w'][k] - g['vel_w'][sel], axis=1)
+    dot = np.clip(np.abs(np.sum(o['quat'][k] * g['quat'][sel], axis=1)), 0.0, 1.0)
+    ang = np.degrees(2.0 * np.arccos(dot))
+    v, a = ErrorStats.of(dv), ErrorStats.of(ang)
+    return EstimationError(ErrorStats.of(np.linalg.norm(d, axis=1)),
+                           ErrorStats.of(np.linalg.norm(d[:, :2], axis=1)),
+                           ErrorStats.of(np.abs(d[:, 2])), v.rms_m, v.max_m, a.rms_m, a.max_m,
+                           int(sel.size))
+
+
 def tracking_error(flight: Flight, t0: float, t1: float,
                    reference: str = POSITION_REF) -> TrackingError:
-    """RMS and max of |odom - reference| (3D, horizontal, vertical) over odom samples in
+    """RMS and max of |vehicle - reference| (the vehicle: ground_truth when recorded, else
+    odom) (3D, horizontal, vertical) over odom samples in
     [t0, t1) that have a reference: the latest ``position_ref`` at or before the sample, or
     for ``reference='trajectory_ref'`` the ``trajectory_ref`` sample of the same instant (the
     latest at or before it, at most ``max_hold`` old: it is published with the odom stamp)."""
@@ -381,7 +437,7 @@ def waypoint_reach(flight: Flight) -> list[WaypointReach]:
     """For each waypoints message: per waypoint, the closest approach of odom after it was sent
     (until the next waypoints message): 3D and horizontal distance [m] and its time [s]."""
     out = []
-    o = flight.odom
+    o = flight.vehicle
     for k, (tw, pos, _yaw) in enumerate(flight.waypoints):
         t_end = flight.waypoints[k + 1][0] if k + 1 < len(flight.waypoints) else math.inf
         sel = (o.t >= tw) & (o.t < t_end)
@@ -442,7 +498,7 @@ def _polyline_distance(p: np.ndarray, poly: np.ndarray, block: int = 512) -> np.
 def path_deviation(flight: Flight, windows: Sequence[tuple[float, float]]) -> ErrorStats:
     """Spatial deviation [m] of odom from the planned_path polyline (the latest one sent before
     each sample) over the odom samples inside ``windows``: RMS, max, n."""
-    o = flight.odom
+    o = flight.vehicle
     if len(o) == 0 or not flight.planned_path:
         return ErrorStats.of(np.zeros(0))
     sel = np.zeros(len(o), dtype=bool)
@@ -462,14 +518,15 @@ def window_metrics(flight: Flight, t0: float, t1: float, u_max_v: float = U_MAX_
                    ) -> WindowMetrics:
     """Tracking error (against ``reference``), electrical energy, E_u, saturation and peak
     speed over [t0, t1) (no ``mode``, no ``path_deviation``: flight_metrics sets them)."""
-    o = flight.odom
+    o = flight.vehicle
     sel = (o.t >= t0) & (o.t < t1) if len(o) else np.zeros(0, dtype=bool)
     speed = (float(np.max(np.linalg.norm(o['vel_w'][sel][:, :2], axis=1)))
              if len(o) and sel.any() else None)
     return WindowMetrics(t0, t1, t1 - t0, tracking_error(flight, t0, t1, reference),
                          electrical_energy(flight, t0, t1, u_max_v), diag_energy(flight, t0, t1),
                          control_effort(flight, t0, t1, tilt_limit_deg),
-                         motor_saturation(flight, t0, t1, u_max_v), speed)
+                         motor_saturation(flight, t0, t1, u_max_v), speed,
+                         estimation=estimation_error(flight, t0, t1))
 
 
 def flight_metrics(flight: Flight, u_max_v: float = U_MAX_V,

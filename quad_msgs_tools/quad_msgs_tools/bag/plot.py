@@ -1,6 +1,6 @@
 """PNG figures of a flight, like the paper's (matplotlib, Agg backend; no rclpy).
 
-- ``path3d.png``: 3D path (odom), references (the goal ``position_ref``, the tracked
+- ``path3d.png``: 3D path (odom, or the truth when recorded), references (the goal ``position_ref``, the tracked
   ``trajectory_ref``), waypoints and the planned path.
 - ``states.png``: x, y, z, yaw over time with the reference each segment tracks: the goal
   (``position_ref``) as a step, dashed, where it is tracked (every mode but TRAJECTORY and
@@ -9,6 +9,10 @@
   (names only where they fit, so they never overlap).
 - ``controls.png``: motor voltages, attitude commands (roll/pitch) against the measured angles,
   collective thrust command; the same mode band.
+
+- ``estimation.png`` (a flight on the state estimator, with ``ground_truth/odom``): the
+  estimate's error against the truth over time: position x, y, z [mm], world velocity [m/s],
+  attitude [deg]; ``states.png`` then draws the truth and the estimate.
 
 Titles name the run (``run_name``: the run folder for a graph run's ``<run>/bag``).
 - ``xy_compare.png`` (``plot_xy_compare``): the XY paths of several bags overlaid.
@@ -25,7 +29,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from quad_msgs_tools.bag.load import Flight  # noqa: E402
-from quad_msgs_tools.bag.metrics import segment_reference, segments  # noqa: E402
+from quad_msgs_tools.bag.metrics import SAME_STAMP_S, segment_reference, segments  # noqa: E402
 from quad_msgs_tools.topics import MODE, POSITION_REF  # noqa: E402
 
 DPI = 120
@@ -137,9 +141,9 @@ def _axes_with_mode_band(flight: Flight, n: int, figsize) -> tuple:
 def plot_path3d(flight: Flight, out: Path) -> Path:
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection='3d')
-    o = flight.odom
+    o = flight.vehicle
     if len(o):
-        ax.plot(*o['pos'].T, lw=1.2, label='odom')
+        ax.plot(*o['pos'].T, lw=1.2, label='truth' if len(flight.ground_truth) else 'odom')
         ax.scatter(*o['pos'][0], marker='o', color='g', label='start')
         ax.scatter(*o['pos'][-1], marker='s', color='k', label='end')
     r = flight.position_ref
@@ -207,10 +211,15 @@ def plot_states(flight: Flight, out: Path) -> Path:
     o, r, tr = flight.odom, flight.position_ref, flight.trajectory_ref
     end = flight.duration_s
     names = ('x [m]', 'y [m]', 'z [m]', 'yaw [deg]')
+    g = flight.ground_truth
+    est = 'estimate (odom)' if len(g) else 'odom'
     for i, ax in enumerate(axes):
+        if len(g):
+            ax.plot(g.t, g['pos'][:, i] if i < 3 else np.degrees(np.unwrap(g['rpy'][:, 2])),
+                    lw=1.1, color='k', label='truth (ground_truth/odom)')
         if i < 3:
             if len(o):
-                ax.plot(o.t, o['pos'][:, i], lw=1.1, label='odom')
+                ax.plot(o.t, o['pos'][:, i], lw=1.1, label=est)
             if len(r):
                 _step_tracked(ax, flight, r.t, r['pos'][:, i], end, ls='--', lw=0.9,
                               color='tab:red', label='goal (position_ref)')
@@ -219,7 +228,7 @@ def plot_states(flight: Flight, out: Path) -> Path:
                         label='trajectory_ref' if k == 0 else None)
         else:
             if len(o):
-                ax.plot(o.t, np.degrees(np.unwrap(o['rpy'][:, 2])), lw=1.1, label='odom')
+                ax.plot(o.t, np.degrees(np.unwrap(o['rpy'][:, 2])), lw=1.1, label=est)
             if len(r):
                 _step_tracked(ax, flight, r.t, np.degrees(r['yaw']), end, ls='--', lw=0.9,
                               color='tab:red', label='goal (position_ref)')
@@ -272,13 +281,48 @@ def plot_controls(flight: Flight, out: Path) -> Path:
     return out
 
 
+def plot_estimation(flight: Flight, out: Path) -> Path:
+    """The estimate (odom) against the truth (ground_truth/odom) at the same stamps."""
+    g, o = flight.ground_truth, flight.odom
+    fig, band, axes = _axes_with_mode_band(flight, 3, (9, 7))
+    if len(g) and len(o):
+        k = np.clip(np.searchsorted(o.t, g.t), 0, len(o) - 1)
+        same = np.abs(o.t[k] - g.t) <= SAME_STAMP_S
+        t, k = g.t[same], k[same]
+        d = (o['pos'][k] - g['pos'][same]) * 1e3
+        for i, name in enumerate('xyz'):
+            axes[0].plot(t, d[:, i], lw=0.8, label=name)
+        axes[1].plot(t, np.linalg.norm(o['vel_w'][k] - g['vel_w'][same], axis=1), lw=0.8)
+        dot = np.clip(np.abs(np.sum(o['quat'][k] * g['quat'][same], axis=1)), 0.0, 1.0)
+        axes[2].plot(t, np.degrees(2.0 * np.arccos(dot)), lw=0.8)
+        _legend(axes[0], fontsize=8, ncol=3, loc='best')
+    axes[0].set_ylabel('position error [mm]')
+    axes[1].set_ylabel('|velocity error| [m/s]')
+    axes[2].set_ylabel('attitude error [deg]')
+    axes[2].set_xlabel('t [s]')
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        _mark_modes(ax, flight)
+    (band or axes[0]).set_title(f'estimate - truth: {run_name(flight.path)}')
+    fig.tight_layout()
+    if band is not None:
+        _mode_band(band, flight)
+    fig.savefig(out, dpi=DPI)
+    plt.close(fig)
+    return out
+
+
 def plot_flight(flight: Flight, out_dir: Path | str) -> list[Path]:
-    """The three per-flight figures into ``out_dir``. Returns the files written."""
+    """The per-flight figures into ``out_dir`` (estimation.png only for a flight with
+    ground_truth/odom). Returns the files written."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    return [plot_path3d(flight, out_dir / 'path3d.png'),
-            plot_states(flight, out_dir / 'states.png'),
-            plot_controls(flight, out_dir / 'controls.png')]
+    out = [plot_path3d(flight, out_dir / 'path3d.png'),
+           plot_states(flight, out_dir / 'states.png'),
+           plot_controls(flight, out_dir / 'controls.png')]
+    if len(flight.ground_truth):
+        out.append(plot_estimation(flight, out_dir / 'estimation.png'))
+    return out
 
 
 def plot_xy_compare(flights: Sequence[Flight], out: Path | str,

@@ -61,6 +61,23 @@ def format_metrics(m: FlightMetrics) -> str:
     lines.append('E_el: ∫max(V·I,0)dt from motor_cmd x rotor_state;')
     lines.append('E_diag: the plant\'s own energy counter (/diagnostics); E_u: ∫(u_x²+u_y²)dt '
                  '[deg²·s]; tilt sat: time at the tilt limit; mot sat: a voltage at 0 or U_max')
+    windows = [('(overall)', m.overall)] + [(s.mode, s) for s in m.segments]
+    if m.overall.estimation is not None:
+        lines.append('rms/max above: the truth (ground_truth/odom) against the reference; the '
+                     'estimate against the truth:')
+        lines.append('')
+        head = (f'{"segment":<22} {"pos rms":>8} {"pos max":>8} {"z max":>8} {"v rms":>8} '
+                f'{"att rms":>8} {"att max":>8} {"pairs":>7}')
+        lines += [head, '-' * len(head)]
+        for name, s in windows:
+            e = s.estimation
+            lines.append(f'{str(name)[:22]:<22} {_f(e.position.rms_m, ".4f"):>8} '
+                         f'{_f(e.position.max_m, ".4f"):>8} {_f(e.z.max_m, ".4f"):>8} '
+                         f'{_f(e.velocity_rms_m_s, ".4f"):>8} '
+                         f'{_f(e.attitude_rms_deg, ".3f"):>8} '
+                         f'{_f(e.attitude_max_deg, ".3f"):>8} {e.n:>7}')
+        lines.append('estimation: |odom - ground_truth/odom| at the same stamps: position [m], '
+                     'world velocity [m/s], attitude [deg]')
     if m.diagnostics_energy:
         lines.append('')
         lines += [f'diagnostics {k}: {_f(v)}' for k, v in m.diagnostics_energy.items()]

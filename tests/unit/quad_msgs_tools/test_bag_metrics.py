@@ -144,8 +144,10 @@ def test_the_json_form_keeps_its_keys(metrics):
     window = ['t_start_s', 't_end_s', 'duration_s', 'tracking', 'electrical_energy_j',
               'electrical_energy_diag_j', 'control_effort', 'motor_saturation',
               'peak_speed_xy_m_s']
-    assert list(d['overall']) == window + ['path_deviation']
-    assert [list(s) for s in d['segments']] == [window + ['mode', 'path_deviation']] * 2
+    assert list(d['overall']) == window + ['path_deviation', 'estimation']
+    assert [list(s) for s in d['segments']] == [window + ['mode', 'path_deviation',
+                                                          'estimation']] * 2
+    assert d['overall']['estimation'] is None       # no ground_truth/odom: odom is the truth
     assert list(d['overall']['tracking']) == ['rms_m', 'max_m', 'n', 'xy', 'z', 'reference']
     assert list(d['overall']['tracking']['xy']) == ['rms_m', 'max_m', 'n']
     assert list(d['overall']['control_effort']) == ['e_u_deg2_s', 'tilt_saturated_s',
@@ -307,3 +309,36 @@ def test_states_plot_draws_trajectory_ref_and_the_goal_only_where_tracked(traj_b
     assert np.all(np.isnan(gy[(gx > 2.1) & (gx < 7.9)]))        # not where it is not tracked
     labels = [ln.get_label() for ln in path3d.axes[0].get_lines()]
     assert 'trajectory_ref' in labels and 'position_ref (goal)' in labels
+
+
+def test_a_flight_on_the_estimator_scores_the_truth_and_the_estimate_apart(tmp_path):
+    """ground_truth/odom (the plant) 0.2 m from the goal in x; odom (the estimate) 5 mm from the
+    truth in y and 2 deg off in roll, 0.1 m/s off in vz. Tracking is the truth's (0.2 m, not the
+    estimate's), the estimation numbers are the estimate's against the truth; the namespace
+    is not taken from ground_truth/odom; the plots gain estimation.png."""
+    path = tmp_path / 'est'
+    with SyntheticBag(path) as b:
+        b.string('mode', 0, 'POSITION')
+        for k in range(501):
+            t = k * DT
+            b.pose('position_ref', t, (1.0, 0.0, 2.0))
+            b.odom(t, (1.2, 0.0, 2.0), rel='ground_truth/odom')
+            b.odom(t, (1.2, 0.005, 2.0), rpy=(math.radians(2.0), 0.0, 0.0),
+                   vel_b=(0.0, 0.0, 0.1))
+    f = load_flight(path)
+    assert f.namespace == '/quad' and len(f.ground_truth) == 501
+    m = flight_metrics(f)
+    tr, e = m.overall.tracking, m.overall.estimation
+    assert tr.rms_m == pytest.approx(0.2, abs=1e-9) and tr.max_m == pytest.approx(0.2, abs=1e-9)
+    assert e.n == 501
+    assert e.position.rms_m == pytest.approx(0.005, abs=1e-9)
+    assert e.xy.max_m == pytest.approx(0.005, abs=1e-9) and e.z.max_m == pytest.approx(0.0)
+    assert e.attitude_rms_deg == pytest.approx(2.0, abs=1e-6)
+    # the 0.1 m/s body vz of a 2 deg rolled estimate, in the world: 0.1 m/s of error
+    assert e.velocity_rms_m_s == pytest.approx(0.1, abs=1e-9)
+    assert m.segments[0].estimation.n == 501
+    text = format_metrics(m)
+    assert 'estimate against the truth' in text and '0.0050' in text
+    from quad_msgs_tools.bag.plot import plot_flight
+    names = [p.name for p in plot_flight(f, tmp_path / 'plots')]
+    assert names == ['path3d.png', 'states.png', 'controls.png', 'estimation.png']
