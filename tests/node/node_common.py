@@ -2,8 +2,16 @@
 from contextlib import contextmanager
 import signal
 
-from quad_msgs_tools.node_process import NodeProcess
+from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess
 from quad_msgs_tools.probe import RosProbe
+
+
+def start_node(name: str, module: str, logs, env: dict, files, **params) -> NodeProcess:
+    """Start ``module`` as a node process logging to ``logs/<name>.log``, with the config
+    ``files`` (ros2_ws/config) and ``params``; every node but the plant on sim time."""
+    argv = node_argv(module, params_files=[CONFIG_DIR / f for f in files], params=params,
+                     use_sim_time=(module != 'quad_plant.plant_node'))
+    return NodeProcess(argv, logs / f'{name}.log', env=env).start()
 
 
 @contextmanager

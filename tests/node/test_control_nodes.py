@@ -17,19 +17,14 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool, String
 
+from node_common import start_node
+
 from quad_msgs_tools import qos
 from quad_msgs_tools.convert import ns_to_stamp, pose_msg, quat_to_msg, stamp_to_ns
-from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess
 from quad_msgs_tools.probe import RosProbe
 
 TARGET = (1.0, 0.5, 1.5, 0.0)
 RUN_S = 12.0
-
-
-def _start(name, module, node_logs, ros_env, files, **params):
-    argv = node_argv(module, params_files=[CONFIG_DIR / f for f in files], params=params,
-                     use_sim_time=(module != 'quad_plant.plant_node'))
-    return NodeProcess(argv, node_logs / f'{name}.log', env=ros_env).start()
 
 
 @pytest.fixture
@@ -41,11 +36,11 @@ def graph(node_logs, ros_env):
             pp = {'initial.position_m': [0.0, 0.0, 1.0], 'initial.rotors_at_hover': True,
                   'lockstep': True, 'wait_for_first_command': True, 'real_time_factor': 1.0}
             pp.update(plant_params)
-            procs.append(_start('plant', 'quad_plant.plant_node', node_logs, ros_env,
-                                ['plant.yaml'], **pp))
+            procs.append(start_node('plant', 'quad_plant.plant_node', node_logs, ros_env,
+                                    ['plant.yaml'], **pp))
         for layer in ('angle', 'height', 'position'):
-            procs.append(_start(layer, f'quad_control.{layer}_node', node_logs, ros_env,
-                                ['control.yaml'], enabled_at_start=enabled))
+            procs.append(start_node(layer, f'quad_control.{layer}_node', node_logs, ros_env,
+                                    ['control.yaml'], enabled_at_start=enabled))
         return procs
     yield start
     codes = [p.stop(signal.SIGINT) for p in procs]
@@ -150,8 +145,8 @@ def test_disabled_layers_publish_nothing_and_bad_refs_refused(graph):
 
 def test_stale_imu_gives_safe_descent(node_logs, ros_env):
     """No plant: the probe owns /clock and sends a few imu frames, then stops them."""
-    angle = _start('angle', 'quad_control.angle_node', node_logs, ros_env, ['control.yaml'],
-                   enabled_at_start=True, state_timeout_s=0.05)
+    angle = start_node('angle', 'quad_control.angle_node', node_logs, ros_env, ['control.yaml'],
+                       enabled_at_start=True, state_timeout_s=0.05)
     try:
         with RosProbe('stale_probe') as probe:
             motor = probe.collect(JointState, '/quad/motor_cmd', qos.COMMAND)

@@ -29,9 +29,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from node_common import start_node
+
 from quad_msgs_tools import qos
 from quad_msgs_tools.convert import ns_to_stamp, stamp_to_ns
-from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess
 from quad_msgs_tools.probe import RosProbe
 
 RTF = 2.0
@@ -40,28 +41,22 @@ STATES = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def _start(name, module, logs, env, files, **params):
-    argv = node_argv(module, params_files=[CONFIG_DIR / f for f in files], params=params,
-                     use_sim_time=(module != 'quad_plant.plant_node'))
-    return NodeProcess(argv, logs / f'{name}.log', env=env).start()
-
-
 @pytest.fixture(scope='module')
 def estimator_graph(tmp_path_factory):
     logs = tmp_path_factory.mktemp('estimator_graph_logs')
     env = dict(os.environ)
-    procs = [_start('plant', 'quad_plant.plant_node', logs, env, ['plant.yaml'],
-                    **{'initial.position_m': [0.0, 0.0, 0.0], 'lockstep': True,
-                       'real_time_factor': RTF, 'lockstep_timeout_s': 1.0,
-                       'sensors.enabled': True, 'sensors.seed': 3})]
+    procs = [start_node('plant', 'quad_plant.plant_node', logs, env, ['plant.yaml'],
+                        **{'initial.position_m': [0.0, 0.0, 0.0], 'lockstep': True,
+                           'real_time_factor': RTF, 'lockstep_timeout_s': 1.0,
+                           'sensors.enabled': True, 'sensors.seed': 3})]
     try:
-        procs.append(_start('state_estimator', 'quad_navigation.state_estimator_node', logs,
-                            env, ['navigation.yaml']))
+        procs.append(start_node('state_estimator', 'quad_navigation.state_estimator_node', logs,
+                                env, ['navigation.yaml']))
         for layer in ('angle', 'height', 'position'):
-            procs.append(_start(layer, f'quad_control.{layer}_node', logs, env,
-                                ['control.yaml']))
-        procs.append(_start('executive', 'quad_navigation.executive_node', logs, env,
-                            ['navigation.yaml']))
+            procs.append(start_node(layer, f'quad_control.{layer}_node', logs, env,
+                                    ['control.yaml']))
+        procs.append(start_node('executive', 'quad_navigation.executive_node', logs, env,
+                                ['navigation.yaml']))
         yield procs
     finally:
         codes = [p.stop(signal.SIGINT) for p in procs]

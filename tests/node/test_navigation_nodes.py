@@ -40,22 +40,15 @@ from sensor_msgs.msg import Imu, JointState, Joy
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
-from node_common import probe_beside
+from node_common import probe_beside, start_node
 
 from quad_msgs_tools import qos
 from quad_msgs_tools.convert import euler_from_quat, ns_to_stamp, pose_msg, quat_from_msg, \
     quat_to_msg, stamp_to_ns
-from quad_msgs_tools.node_process import CONFIG_DIR, node_argv, NodeProcess
 from quad_msgs_tools.probe import RosProbe
 
 RTF = 2.0
 NAV_NODES = ('executive', 'navigation', 'looping')
-
-
-def _start(name, module, node_logs, ros_env, files, **params):
-    argv = node_argv(module, params_files=[CONFIG_DIR / f for f in files], params=params,
-                     use_sim_time=(module != 'quad_plant.plant_node'))
-    return NodeProcess(argv, node_logs / f'{name}.log', env=ros_env).start()
 
 
 @pytest.fixture(scope='module')
@@ -68,17 +61,17 @@ def full_graph(tmp_path_factory):
     def start():
         if procs:
             return procs
-        procs.append(_start('plant', 'quad_plant.plant_node', node_logs, ros_env,
-                            ['plant.yaml'], **{'initial.position_m': [0.0, 0.0, 0.0],
-                                               'lockstep': True, 'real_time_factor': RTF,
-                                               # a readiness signal, not a 20 ms wall deadline
-                                               'lockstep_timeout_s': 1.0}))
+        procs.append(start_node('plant', 'quad_plant.plant_node', node_logs, ros_env,
+                                ['plant.yaml'], **{'initial.position_m': [0.0, 0.0, 0.0],
+                                                   'lockstep': True, 'real_time_factor': RTF,
+                                                   # a readiness signal, not a 20 ms wall deadline
+                                                   'lockstep_timeout_s': 1.0}))
         for layer in ('angle', 'height', 'position'):
-            procs.append(_start(layer, f'quad_control.{layer}_node', node_logs, ros_env,
-                                ['control.yaml']))
+            procs.append(start_node(layer, f'quad_control.{layer}_node', node_logs, ros_env,
+                                    ['control.yaml']))
         for name in NAV_NODES:
-            procs.append(_start(name, f'quad_navigation.{name}_node', node_logs, ros_env,
-                                ['navigation.yaml']))
+            procs.append(start_node(name, f'quad_navigation.{name}_node', node_logs, ros_env,
+                                    ['navigation.yaml']))
         return procs
     yield start
     codes = [p.stop(signal.SIGINT) for p in procs]
@@ -253,8 +246,8 @@ def _segment(op: Operator, label: str, t0: float) -> list:
 
 def test_stale_odom_gives_last_resort_failsafe(node_logs, ros_env):
     """The executive alone: the probe owns /clock and odom, then stops odom."""
-    exe = _start('executive', 'quad_navigation.executive_node', node_logs, ros_env,
-                 ['navigation.yaml'])
+    exe = start_node('executive', 'quad_navigation.executive_node', node_logs, ros_env,
+                     ['navigation.yaml'])
     with probe_beside(exe, 'stale_probe') as probe:
         modes = probe.collect(String, '/quad/mode', qos.LATCHED)
         thrust = probe.collect(WrenchStamped, '/quad/thrust_cmd', qos.COMMAND)
@@ -365,7 +358,8 @@ class FakeVehicle:
 def _alone_with_vehicle(name, node_logs, ros_env):
     """quad_navigation's ``name`` node alone as a process, the probe beside it as its vehicle:
     (process, probe, FakeVehicle); the node is stopped on leaving, exit code 0 (probe_beside)."""
-    proc = _start(name, f'quad_navigation.{name}_node', node_logs, ros_env, ['navigation.yaml'])
+    proc = start_node(name, f'quad_navigation.{name}_node', node_logs, ros_env,
+                      ['navigation.yaml'])
     with probe_beside(proc, f'{name}_node_probe') as probe:
         yield proc, probe, FakeVehicle(probe)
 

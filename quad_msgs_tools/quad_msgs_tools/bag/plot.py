@@ -1,7 +1,7 @@
 """PNG figures of a flight, like the paper's (matplotlib, Agg backend; no rclpy).
 
-- ``path3d.png``: 3D path (odom, or the truth when recorded), references (the goal ``position_ref``, the tracked
-  ``trajectory_ref``), waypoints and the planned path.
+- ``path3d.png``: 3D path (odom, or the truth when recorded), references (the goal
+  ``position_ref``, the tracked ``trajectory_ref``), waypoints and the planned path.
 - ``states.png``: x, y, z, yaw over time with the reference each segment tracks: the goal
   (``position_ref``) as a step, dashed, where it is tracked (every mode but TRAJECTORY and
   FLY_BY_WIRE), and ``trajectory_ref`` (the timed plan point, the integrated fly-by-wire
@@ -206,6 +206,20 @@ def _step_tracked(ax, flight: Flight, t: np.ndarray, y: np.ndarray, end: float, 
     ax.step(grid, vals, where='post', **kw)
 
 
+def _finish(fig, band, axes, flight: Flight, title: str, out: Path) -> Path:
+    """Grid and mode lines on every axis, the title with the run, the band, the file."""
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        _mark_modes(ax, flight)
+    (band or axes[0]).set_title(f'{title}: {run_name(flight.path)}')
+    fig.tight_layout()
+    if band is not None:
+        _mode_band(band, flight)   # after the layout: the names are fitted to the final axes
+    fig.savefig(out, dpi=DPI)
+    plt.close(fig)
+    return out
+
+
 def plot_states(flight: Flight, out: Path) -> Path:
     fig, band, axes = _axes_with_mode_band(flight, 4, (9, 9))
     o, r, tr = flight.odom, flight.position_ref, flight.trajectory_ref
@@ -236,17 +250,9 @@ def plot_states(flight: Flight, out: Path) -> Path:
                 ax.plot(tr.t[a:b], np.degrees(tr['yaw'][a:b]), lw=0.9, color='tab:green',
                         label='trajectory_ref' if k == 0 else None)
         ax.set_ylabel(names[i])
-        ax.grid(alpha=0.3)
-        _mark_modes(ax, flight)
     _legend(axes[0], fontsize=8, loc='best')
     axes[-1].set_xlabel('t [s]')
-    (band or axes[0]).set_title(f'position and yaw: {run_name(flight.path)}')
-    fig.tight_layout()
-    if band is not None:
-        _mode_band(band, flight)   # after the layout: the names are fitted to the final axes
-    fig.savefig(out, dpi=DPI)
-    plt.close(fig)
-    return out
+    return _finish(fig, band, axes, flight, 'position and yaw', out)
 
 
 def plot_controls(flight: Flight, out: Path) -> Path:
@@ -269,16 +275,7 @@ def plot_controls(flight: Flight, out: Path) -> Path:
         axes[3].plot(th.t, th['f'], lw=0.9)
     axes[3].set_ylabel('thrust cmd [N]')
     axes[3].set_xlabel('t [s]')
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        _mark_modes(ax, flight)
-    (band or axes[0]).set_title(f'control signals: {run_name(flight.path)}')
-    fig.tight_layout()
-    if band is not None:
-        _mode_band(band, flight)
-    fig.savefig(out, dpi=DPI)
-    plt.close(fig)
-    return out
+    return _finish(fig, band, axes, flight, 'control signals', out)
 
 
 def plot_estimation(flight: Flight, out: Path) -> Path:
@@ -300,16 +297,7 @@ def plot_estimation(flight: Flight, out: Path) -> Path:
     axes[1].set_ylabel('|velocity error| [m/s]')
     axes[2].set_ylabel('attitude error [deg]')
     axes[2].set_xlabel('t [s]')
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        _mark_modes(ax, flight)
-    (band or axes[0]).set_title(f'estimate - truth: {run_name(flight.path)}')
-    fig.tight_layout()
-    if band is not None:
-        _mode_band(band, flight)
-    fig.savefig(out, dpi=DPI)
-    plt.close(fig)
-    return out
+    return _finish(fig, band, axes, flight, 'estimate - truth', out)
 
 
 def plot_flight(flight: Flight, out_dir: Path | str) -> list[Path]:
