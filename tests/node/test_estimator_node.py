@@ -8,10 +8,10 @@ Stated tolerances:
 - hover: the estimate (odom) against the truth (ground_truth/odom) at the same stamps: position
   error RMS < 5 mm and max < 2 cm (motion capture, 1 mm), a real covariance on odom;
 - the position sensor's stream lost (plant_sim sensors.position_stream false): estimator/state
-  STALE within 1 s of sim time (its 0.5 s timeout), the executive answers POSITION:DEGRADED at
-  once and LANDING:DEGRADED 10 s after the loss, LANDED with the true z < 0.05 m; the true
-  height held within 0.15 m while degraded, the true xy within 1 m, the touch-down slower than
-  1 m/s; /diagnostics names the estimator;
+  STALE 0.45-0.7 s after the last fix's stamp (its 0.5 s timeout), the executive answers
+  POSITION:DEGRADED at once and LANDING:DEGRADED 10 s (+-0.1) after the loss (its own t_s),
+  LANDED with the true z < 0.05 m; the true height held within 0.15 m while degraded, the
+  true xy within 1 m, the touch-down slower than 1 m/s; /diagnostics names the estimator;
 - a NaN fix from a second publisher: refused on /diagnostics, the estimate unaffected;
 - the stream back: estimator/state OK again, take-off accepted again (and landed at once).
 """
@@ -80,7 +80,11 @@ class Watch:
                               lambda m: self.modes.append((self.t, m.data)), STATES)
         n.create_subscription(String, '/quad/estimator/state',
                               lambda m: self.health.append((self.t, m.data)), STATES)
-        self.diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+        self.diags = probe.collect(DiagnosticArray, '/diagnostics', qos.OBSERVER)
+        self.fix_stamps = []    # sensors/position header stamps [s]
+        n.create_subscription(PoseWithCovarianceStamped, '/quad/sensors/position',
+                              lambda m: self.fix_stamps.append(stamp_to_ns(m.header.stamp)
+                                                               * 1e-9), qos.OBSERVER)
         self.set_params = n.create_client(SetParameters, '/quad/plant_sim/set_parameters')
         self.takeoff = n.create_client(Trigger, '/quad/takeoff')
 
@@ -114,6 +118,15 @@ class Watch:
             value=ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=on))])
         res = self.call(self.set_params, req, 'plant_sim/set_parameters')
         assert all(r.successful for r in res.results), res
+
+    def executive_t_s(self, *words: str) -> float:
+        """The executive's own sim time (its t_s value) of the first /diagnostics status whose
+        message has all ``words``; NaN when there is none yet."""
+        for a in self.diags:
+            for st in a.status:
+                if all(wd in st.message for wd in words):
+                    return float({kv.key: kv.value for kv in st.values}.get('t_s', 'nan'))
+        return math.nan
 
     def estimate_errors(self, t0: float, t1: float) -> list:
         return [math.dist(self.est[k][:3], self.truth[k][:3]) for k in sorted(self.est)
@@ -175,19 +188,25 @@ def test_the_graph_flies_on_the_estimate_and_lands_when_the_fixes_stop(estimator
         assert max(w.estimate_errors(t_bad, w.t)) < 0.02
         n.destroy_publisher(bad)
 
-        # the position sensor's stream is lost
+        # the position sensor's stream is lost; the timing is judged on sim-time stamps (the
+        # last fix's, the executive's t_s), not on when the probe happened to read them
         t_cut = w.t
         p_cut = w.truth[max(w.truth)]
         w.position_stream(False)
         w.wait(lambda: w.health[-1][1] == 'STALE', 60.0, 'estimator/state STALE')
-        t_stale = w.health[-1][0]
-        assert t_stale - t_cut < 1.0, (t_cut, t_stale)
         w.wait(lambda: w.mode == 'POSITION:DEGRADED', 30.0, 'POSITION:DEGRADED')
         assert [m for t, m in w.modes if t >= t_cut][0] == 'POSITION:DEGRADED', w.modes
+        w.wait(lambda: math.isfinite(w.executive_t_s('estimator lost', 'STALE')), 30.0,
+               "the executive's loss report")
+        t_loss, t_last_fix = w.executive_t_s('estimator lost', 'STALE'), max(w.fix_stamps)
+        # the estimator's 0.5 s time-out, its poll and the executive's 50 Hz tick
+        assert 0.45 <= t_loss - t_last_fix <= 0.7, (t_last_fix, t_loss)
         w.wait(lambda: w.mode == 'LANDING:DEGRADED', 120.0, 'LANDING:DEGRADED')
-        t_land = [t for t, m in w.modes if m == 'LANDING:DEGRADED'][0]
-        assert 9.5 <= t_land - t_stale <= 10.8, (t_stale, t_land)
-        held = [v for k, v in w.truth.items() if t_stale <= k * 1e-9 < t_land]
+        w.wait(lambda: math.isfinite(w.executive_t_s('transition POSITION -> LANDING')), 30.0,
+               "the executive's landing transition")
+        t_land = w.executive_t_s('transition POSITION -> LANDING')
+        assert abs(t_land - t_loss - 10.0) < 0.1, (t_loss, t_land)
+        held = [v for k, v in w.truth.items() if t_loss <= k * 1e-9 < t_land]
         assert max(abs(v[2] - p_cut[2]) for v in held) < 0.15
         assert max(math.dist(v[:2], p_cut[:2]) for v in held) < 1.0
         w.wait(lambda: w.mode == 'LANDED', 120.0, 'LANDED')

@@ -88,7 +88,8 @@ class EstimatorConfig:
             1 sigma of the initial estimate.
         gate_probability: chi-square probability of the innovation gate.
         position_timeout_s: STALE after this long without an accepted position update.
-        max_position_std_m, max_velocity_std_m_s, max_attitude_std_rad: DIVERGED beyond.
+        max_position_std_m, max_velocity_std_m_s, max_attitude_std_rad: DIVERGED beyond (the
+            position and velocity bounds only while aided: unaided growth is STALE).
         max_consecutive_rejections: DIVERGED after this many position fixes rejected in a row.
         history_s: how far back a delayed fix can be stamped.
         imu_rate_hz: nominal IMU rate (history size).
@@ -453,12 +454,17 @@ class StateEstimator:
             return Health.DIVERGED
         c = self.config
         d = self.p_cov.diagonal().tolist()
+        # unaided (no fix for position_timeout_s) the position and velocity covariances grow by
+        # design -- dead reckoning: that is STALE, not a divergence; a fix coming back is fused
+        # against the grown covariance (a 3 m hover without fixes passes 3 m of position sigma
+        # in about 21 s, and the filter used to latch DIVERGED on the ground after a landing)
+        aided = self.t_s - self._last_position_s <= c.position_timeout_s
         reason = ''
         if not (math.isfinite(sum(d)) and math.isfinite(float(self.xn.sum()))):
             reason = 'non-finite state or covariance'
-        elif max(d[0:3]) > c.max_position_std_m ** 2:
+        elif aided and max(d[0:3]) > c.max_position_std_m ** 2:
             reason = 'position covariance beyond bound'
-        elif max(d[3:6]) > c.max_velocity_std_m_s ** 2:
+        elif aided and max(d[3:6]) > c.max_velocity_std_m_s ** 2:
             reason = 'velocity covariance beyond bound'
         elif max(d[6:8]) > c.max_attitude_std_rad ** 2:
             reason = 'attitude covariance beyond bound'

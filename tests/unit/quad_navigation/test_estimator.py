@@ -236,6 +236,22 @@ def test_health_stale_then_ok_then_diverged_latched():
     assert est.health is Health.INITIALIZING
 
 
+def test_a_long_outage_is_stale_not_diverged_and_fixes_bring_it_back():
+    # dead reckoning grows the position covariance past max_position_std_m: that is STALE (no
+    # aiding), not a divergence; the fixes that come back are fused against it
+    est, acc = _ready_estimator(max_position_std_m=0.05)
+    _hover(est, acc, 0.0, 1.0)
+    _hover(est, acc, 1.0, 21.0, fix_every=0)               # 20 s without a fix
+    assert math.sqrt(est.p_cov[0, 0]) > 0.05               # beyond the bound
+    assert est.health is Health.STALE, est.health_reason
+    _hover(est, acc, 21.0, 23.0)                           # the fixes are back
+    assert est.health is Health.OK
+    np.testing.assert_allclose(est.position_m, [0.0, 0.0, 1.0], atol=2e-3)
+    _hover(est, acc, 23.0, 23.1, fix_every=0)
+    est.p_cov[0, 0] = 1.0                                  # aided and beyond: DIVERGED
+    assert est.health is Health.DIVERGED and 'position covariance' in est.health_reason
+
+
 def test_delayed_fix_is_compared_with_the_estimate_at_its_stamp():
     est, acc = _ready_estimator()
     acc_x = np.array([2.0, 0.0, G])                        # accelerate along x at 2 m/s^2
