@@ -402,6 +402,12 @@ class ExecutiveNode(ManagedNode):
         self.estimator_health = msg.data
 
     def _on_odom(self, msg: Odometry) -> None:
+        clock = self.get_clock()
+        if getattr(clock, 'ros_time_is_active', False) and clock.now().nanoseconds == 0:
+            # no /clock yet: a sample dated 0 would be found 100 s old at the next tick and
+            # turn a (re)started executive over a flying vehicle to FAILSAFE (a clean-clone run
+            # landed the fault graph's vehicle that way); it starts on the first odom after
+            return
         try:
             o = parse_odom(msg, self.stamp_now_s())
         except ValueError as exc:
