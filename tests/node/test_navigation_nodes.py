@@ -102,7 +102,7 @@ class Operator:
         self.plans = []
         self.traj = []      # trajectory_ref: (stamp [s], x, y, z, vx, vy, vz, mode label)
         self.angle_enable = probe.collect(Bool, '/quad/angle/enable', qos.LATCHED)
-        self.diags = probe.collect(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+        self.diags = probe.collect(DiagnosticArray, '/diagnostics', qos.OBSERVER)
         # the probe watches odom and trajectory_ref (OBSERVER, depth 1000): a clean-clone CI run
         # once saw a 0.14 s hole in trajectory_ref's stamps that a depth-10 reader in a
         # descheduled pytest process makes without the navigator skipping a tick
