@@ -382,16 +382,11 @@ class ExecutiveNode(ManagedNode):
         self._apply_outputs()
 
     def _estimator_supervision(self) -> None:
-        """The estimator's last health (latched), applied on every tick: STALE / DIVERGED is a
-        lost ESTIMATOR until it reports OK again (a restarted executive hears it again)."""
-        if not self.cfg['supervision.enabled']:
-            return
-        health = self.estimator_health
-        lost = Supervised.ESTIMATOR in self.ctl.lost
-        if health in (Health.STALE.value, Health.DIVERGED.value) and not lost:
-            self._node_lost(Supervised.ESTIMATOR, f'state_estimator reports {health}')
-        elif health == Health.OK.value and lost:
-            self._node_back(Supervised.ESTIMATOR, 'state_estimator reports OK')
+        """The estimator's last health (latched), applied on every tick
+        (ExecutiveController.estimator_health; a restarted executive hears it again)."""
+        if self.cfg['supervision.enabled'] and \
+                self.ctl.estimator_health(self.estimator_health, self.now_s()):
+            self._apply_outputs()
 
     # --- inputs ----------------------------------------------------------------------------
     def _on_estimator(self, msg: String) -> None:

@@ -609,21 +609,15 @@ class MissionRunner:
             self._apply_executive(t)
 
     def _supervise_estimator(self, t: float) -> None:
-        """The executive node's estimator/state rule (executive_node._estimator_supervision):
-        STALE / DIVERGED is a lost ESTIMATOR until the estimator reports OK again."""
+        """The executive node's estimator/state rule (ExecutiveController.estimator_health)."""
         est = self.runner.estimator
-        if est is not None:
-            health = est.health.value
-            lost = Supervised.ESTIMATOR in self.executive.lost
-            if health in ('STALE', 'DIVERGED') and not lost:
-                why = f'state_estimator reports {health}'
-                self.losses.append((t, Supervised.ESTIMATOR.value, why))
-                self.events.append((t, 'supervision', 'LOST', True, Supervised.ESTIMATOR.value))
-                self.executive.node_lost(Supervised.ESTIMATOR, t, why)
-                self._apply_executive(t)
-            elif health == 'OK' and lost:
-                self.executive.node_back(Supervised.ESTIMATOR, t)
-                self._apply_executive(t)
+        if est is None or not self.executive.estimator_health(est.health.value, t):
+            return
+        why = self.executive.lost.get(Supervised.ESTIMATOR)
+        if why is not None:
+            self.losses.append((t, Supervised.ESTIMATOR.value, why))
+            self.events.append((t, 'supervision', 'LOST', True, Supervised.ESTIMATOR.value))
+        self._apply_executive(t)
 
     # -------------------------------------------------------------- one navigation tick
     def _nav_tick(self, t: float) -> None:

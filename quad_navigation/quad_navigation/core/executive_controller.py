@@ -473,6 +473,18 @@ class ExecutiveController:
             self.set_ref(rx, ry, z, ryaw, force=True)   # from where it is now (a descent
             #                                              goes on from here at land_rate)
 
+    def estimator_health(self, health: str, t_s: float) -> bool:
+        """The state estimator's health (estimator/state; both harnesses call this): STALE or
+        DIVERGED is a lost ESTIMATOR until it reports OK again; True when that changed."""
+        lost = Supervised.ESTIMATOR in self.lost
+        if health in ('STALE', 'DIVERGED') and not lost:
+            self.node_lost(Supervised.ESTIMATOR, t_s, f'state_estimator reports {health}')
+            return True
+        if health == 'OK' and lost:
+            self.node_back(Supervised.ESTIMATOR, t_s)
+            return True
+        return False
+
     def degraded(self) -> bool:
         """The position layer is lost, or the estimate of the position (ESTIMATOR) in a mode
         that flies on it: the executive holds the attitude itself."""
