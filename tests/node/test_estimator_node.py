@@ -152,7 +152,9 @@ def test_the_graph_flies_on_the_estimate_and_lands_when_the_fixes_stop(estimator
         assert n.count_publishers('/quad/odom') == 1 and n.count_publishers('/quad/imu') == 1
         for topic in ('sensors/imu', 'sensors/position', 'sensors/height'):
             assert n.count_publishers(f'/quad/{topic}') == 1, topic
-        assert w.health[-1][1] == 'OK', w.health
+        # estimator/state is latched: a late joiner gets its last value, but on a loaded machine
+        # that answer can come after the streams (a CI run found it still empty here)
+        w.wait(lambda: w.health and w.health[-1][1] == 'OK', 60.0, 'estimator/state OK')
 
         def takeoff_ok():
             return w.call(w.takeoff, Trigger.Request(), 'takeoff').success or \
