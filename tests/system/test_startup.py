@@ -58,7 +58,7 @@ def test_fly_with_both_cores_busy_and_a_third_vehicle(tmp_path, ros_env, cpu_bur
     """Two CPU burners keep both cores busy: the mission still completes. The vehicle is the
     third vehicle file (os4_thesis: a new vehicle is only a file): the runner passes the one
     file to every node, which all derive their design from it and agree with the plant."""
-    scenario = short_mission_scenario(tmp_path)
+    scenario = short_mission_scenario(tmp_path, goal_leg=False)
     run_dir = tmp_path / 'run'
     res = run_script(['bash', str(FLY), '--scenario', str(scenario), '--run-dir',
                           str(run_dir), '--set', 'plant_sim.real_time_factor=3.0',

@@ -90,18 +90,26 @@ def graph_twin(scenario: Path, flight):
     return twin
 
 
-def short_mission_scenario(folder: Path) -> Path:
-    """A short timetable: take-off, a goal, a 3-point planned mission, landing (~45 s sim)."""
+def short_mission_scenario(folder: Path, goal_leg: bool = True) -> Path:
+    """A short timetable: take-off, a goal, a 3-point planned mission, landing (~45 s sim).
+    Without ``goal_leg``: take-off, the mission from the take-off hover, landing (~32 s sim; the
+    busy-cores flight, where every simulated second costs about three of wall time)."""
     mission = folder / 'mission.yaml'
     mission.write_text(yaml.safe_dump({'waypoints': [[1.5, 0.0, 1.5], [1.5, 1.5, 1.5],
                                                       [0.0, 1.5, 1.5]]}))
+    takeoff = {'t': 1.0, 'request': 'takeoff', 'required': True, 'retry_for_s': 5.0}
+    if goal_leg:
+        entries = [takeoff,
+                   {'t': 5.0, 'request': 'goal', 'x': 1.5, 'y': 0.0, 'z': 1.5, 'yaw_deg': 0.0,
+                    'required': True},
+                   {'t': 16.0, 'request': 'mission', 'file': str(mission), 'required': True,
+                    'retry_for_s': 5.0},
+                   {'t': 36.0, 'request': 'land', 'required': True}]
+    else:
+        entries = [takeoff,
+                   {'t': 5.0, 'request': 'mission', 'file': str(mission), 'required': True,
+                    'retry_for_s': 5.0},
+                   {'t': 26.0, 'request': 'land', 'required': True}]
     sc = folder / 'short.yaml'
-    sc.write_text(yaml.safe_dump({
-        'name': 'short', 'end_after_s': 6.0, 'entries': [
-            {'t': 1.0, 'request': 'takeoff', 'required': True, 'retry_for_s': 5.0},
-            {'t': 5.0, 'request': 'goal', 'x': 1.5, 'y': 0.0, 'z': 1.5, 'yaw_deg': 0.0,
-             'required': True},
-            {'t': 16.0, 'request': 'mission', 'file': str(mission), 'required': True,
-             'retry_for_s': 5.0},
-            {'t': 36.0, 'request': 'land', 'required': True}]}))
+    sc.write_text(yaml.safe_dump({'name': 'short', 'end_after_s': 6.0, 'entries': entries}))
     return sc
