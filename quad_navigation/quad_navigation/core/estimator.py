@@ -91,6 +91,18 @@ class EstimatorConfig:
         max_position_std_m, max_velocity_std_m_s, max_attitude_std_rad: DIVERGED beyond (the
             position and velocity bounds only while aided: unaided growth is STALE).
         max_consecutive_rejections: DIVERGED after this many position fixes rejected in a row.
+        rate_error_time_s: tau, an attitude process noise that grows with the body rate: a
+            gyro-equivalent error of tau |omega|^2 (the fraction |omega| tau of the rate)
+            held for about a second, i.e. a white-noise density (tau |omega|^2)^2 x 1 s added
+            to the gyro's on each axis [PROP]. It stands for what the filter does not model
+            and what only shows at high rates, growing with the turn per sample interval
+            (omega dt): the 2 ms integration of the attitude and of the specific force over an
+            interval in which the body turns by up to 1.5 deg (the flip's 750 deg/s); tau =
+            dt / 2 by default. 0 turns it off. Without it, the flip's spin made the filter so
+            confident that 20+ motion-capture fixes in a row failed the gate (NIS 100-1300,
+            innovations of 1-3 cm) although the estimate was within 2 cm of the truth, and the
+            health latched DIVERGED: the vehicle landed after a flip it had flown well (E4 on
+            the sensors, seed 1). At hover rates (< 1 rad/s) it adds < 1e-6 rad^2/s.
         history_s: how far back a delayed fix can be stamped.
         imu_rate_hz: nominal IMU rate (history size).
         gravity_m_s2: g of the navigation frame.
@@ -115,6 +127,7 @@ class EstimatorConfig:
     max_velocity_std_m_s: float = 3.0
     max_attitude_std_rad: float = 20.0 * _DEG
     max_consecutive_rejections: int = 20
+    rate_error_time_s: float = 1e-3
     history_s: float = 0.5
     imu_rate_hz: float = 500.0
     gravity_m_s2: float = VehicleParams.gravity_m_s2
@@ -127,7 +140,8 @@ class EstimatorConfig:
         for name in ('gyro_bias_walk_rad_s_rt_s', 'accel_bias_walk_m_s2_rt_s',
                      'baro_bias_walk_m_rt_s', 'initial_velocity_std_m_s',
                      'initial_tilt_std_rad', 'initial_yaw_std_rad',
-                     'initial_gyro_bias_std_rad_s', 'initial_accel_bias_std_m_s2'):
+                     'initial_gyro_bias_std_rad_s', 'initial_accel_bias_std_m_s2',
+                     'rate_error_time_s'):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
                     or v < 0.0:
@@ -221,6 +235,8 @@ class StateEstimator:
         self._noise = np.zeros(16)
         self._noise[3:6] = s2 * np.asarray(c.accel_noise_density_m_s2_rt_hz) ** 2
         self._noise[6:9] = s2 * np.asarray(c.gyro_noise_density_rad_s_rt_hz) ** 2
+        self._gyro_psd = self._noise[6:9].tolist()
+        self._tau2 = float(c.rate_error_time_s) ** 2 * 1.0     # x 1 s: a density
         self._noise[9:12] = c.gyro_bias_walk_rad_s_rt_s ** 2
         self._noise[12:15] = c.accel_bias_walk_m_s2_rt_s ** 2 if c.estimate_accel_bias else 0.0
         self._noise[15] = c.baro_bias_walk_m_rt_s ** 2
@@ -321,6 +337,14 @@ class StateEstimator:
         if not dt > 0.0:
             return                      # duplicate or out-of-order sample: ignored
         prev = self._gyro_prev if self._gyro_prev is not None else gyro_rad_s
+        if self._tau2:
+            gx, gy, gz = gyro_rad_s.tolist()
+            w2 = gx * gx + gy * gy + gz * gz
+            extra = self._tau2 * w2 * w2
+            noise, base = self._noise, self._gyro_psd
+            noise[6] = base[0] + extra
+            noise[7] = base[1] + extra
+            noise[8] = base[2] + extra
         i = self._hist_i = (self._hist_i + 1) % self._n_hist
         self._predict_k(self.xn, self.p_cov, prev, gyro_rad_s, accel_m_s2, dt, self._noise,
                         self._g, self._hist_x, i)
