@@ -39,6 +39,7 @@ SCRIPTS = [
     ('e3_sweep', 'E3 as a sweep: delta -15 % ... +15 % on rotors 1&2 and 2&3 (62 flights)'),
     ('e4_flip', 'E4: the flip in isolation, acceptance checks and figures'),
     ('e5_mission_3d', 'E5 (issue 14): a mission that flies its z; the climb as step and ramp'),
+    ('realism', 'issue 11: the E1-E4 checks again in light turbulence, on sensors + estimator'),
 ]
 NAMES = [n for n, _ in SCRIPTS]
 #: the figure-only scripts are drawn by their experiment's figures() already

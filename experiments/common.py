@@ -41,6 +41,83 @@ def os4():
     return p, cached_design(p)
 
 
+# ------------------------------------------------------------------ the world flown in
+@dataclass(frozen=True)
+class World:
+    """The world an experiment's flights fly in (issue 11): the paper's (no wind, the
+    controllers read the exact state) or one with wind, turbulence, the default sensor models
+    and the state estimator between them and the layers -- the same models plant_sim and the
+    state_estimator node run (quad_plant.core.environment).
+
+    Attributes:
+        name: what the tables call it.
+        turbulence: MIL-F-8785C category ('none', 'light', 'moderate', 'severe').
+        wind_speed_m_s, wind_direction_deg: the steady wind (blowing FROM, clockwise from
+            north).
+        seed: seed of the turbulence and of the sensor noise (each flight: the same seed).
+    """
+
+    name: str
+    turbulence: str = 'none'
+    wind_speed_m_s: float = 0.0
+    wind_direction_deg: float = 0.0
+    seed: int = 1
+
+    def runner_kwargs(self) -> Dict[str, Any]:
+        """BatchRunner keywords of one flight: a fresh wind field, sensor suite and filter."""
+        from quad_navigation.core.estimator import EstimatorConfig, StateEstimator
+        from quad_plant.core.sensors import SensorSuiteConfig
+        from quad_plant.core.wind import WindConfig
+        sensors = SensorSuiteConfig(seed=self.seed)
+        wind = WindConfig(speed_m_s=self.wind_speed_m_s, direction_deg=self.wind_direction_deg,
+                          turbulence=self.turbulence, seed=self.seed)
+        return {'wind': None if wind.is_calm else wind, 'sensors': sensors,
+                'estimator': StateEstimator(EstimatorConfig.from_sensors(sensors))}
+
+
+#: calm air, the default sensors and the estimator: what the sensors and the filter alone cost
+SENSORS_CALM = World('calm air, default sensors, estimator')
+#: light turbulence (MIL-F-8785C, W20 = 15 kt) with the default sensors and the estimator
+LIGHT_TURBULENCE = World('light turbulence, default sensors, estimator', turbulence='light')
+_WORLD: Optional[World] = None
+
+
+def world_kwargs() -> Dict[str, Any]:
+    """The MissionRunner/BatchRunner keywords of the world being flown ({} for the paper's)."""
+    return {} if _WORLD is None else _WORLD.runner_kwargs()
+
+
+class in_world:
+    """``with in_world(LIGHT_TURBULENCE): e1.run()``: the experiments' flights fly in that world
+    (when the world changes, their per-process flight caches are emptied on the way in and out,
+    so a clean flight is never served as a realistic one or the other way round)."""
+
+    def __init__(self, world: Optional[World]) -> None:
+        self.world = world
+
+    @staticmethod
+    def _clear_flight_caches() -> None:
+        for name, mod in list(sys.modules.items()):
+            if not name.startswith('experiments.') or mod is None:
+                continue
+            for obj in vars(mod).values():
+                if callable(getattr(obj, 'cache_clear', None)) and obj is not os4:
+                    obj.cache_clear()
+
+    def __enter__(self) -> Optional[World]:
+        global _WORLD
+        self.before, _WORLD = _WORLD, self.world
+        if self.world != self.before:
+            self._clear_flight_caches()
+        return self.world
+
+    def __exit__(self, *exc) -> None:
+        global _WORLD
+        _WORLD = self.before
+        if self.world != self.before:
+            self._clear_flight_caches()
+
+
 @dataclass
 class Check:
     """One acceptance criterion: name, criterion text, measured text, passed."""

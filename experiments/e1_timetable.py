@@ -27,7 +27,7 @@ if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from experiments.common import (Check, ExperimentResult, figure, legend_outside,  # noqa
                                 loop_metrics, os4, run_mission, settle_time, window,
-                                experiment_main, finish)
+                                experiment_main, finish, world_kwargs)
 from quad_plant.core.rotation import wrap_angles  # noqa: E402
 
 LEGS = [(0.0, (0.0, 0.0, 5.0, 0.0)), (45.0, (0.0, 5.0, 5.0, math.pi / 2)),
@@ -52,7 +52,7 @@ def flight(change_law: str = 'speed_feedback', t_end_s: float = T_END_S):
     params, design = os4()
     tt = [bm.goal(t, *ref) for t, ref in LEGS] + [bm.flip(T_FLIP_S)]
     m = bm.MissionRunner(params, tt, design=design, initial_position_m=(0.0, 0.0, 1.0),
-                         initial_yaw_rad=0.0, log_rate_hz=500.0)
+                         initial_yaw_rad=0.0, log_rate_hz=500.0, **world_kwargs())
     law = ChangeLaw(change_law)
     if law is not ChangeLaw.SPEED_FEEDBACK:
         r = m.runner

@@ -30,7 +30,7 @@ if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from experiments.common import (SQUARE, Check, ExperimentResult, energy_deg2_s,  # noqa
                                 experiment_main, min_distance, os4, run_mission,
-                                saturated_fraction, tilt_cmd_deg, window)
+                                saturated_fraction, tilt_cmd_deg, window, world_kwargs)
 
 START_T_S = 1.0        # mission sent at 1 s (retried until the height automaton is in HOVER)
 WORKSPACE_LIMIT_M = 5.25   # Table 2 "max position": |x|, |y| <= 5.25 m ([PROP] reading)
@@ -92,7 +92,8 @@ def fly(variant: str, rotor_scale: Sequence[float] = (1.0, 1.0, 1.0, 1.0),
     nav = NavigationConfig(prepend_tolerance_m=10.0)
     m = bm.MissionRunner(params, [entry], design=design, rotor_scale=rotor_scale,
                          navigation_config=nav,
-                         initial_position_m=(float(waypoints[0, 0]), float(waypoints[0, 1]), z_m))
+                         initial_position_m=(float(waypoints[0, 0]), float(waypoints[0, 1]), z_m),
+                         **world_kwargs())
     if variant == 'POS':
         t_cap = 80.0 if t_end_s is None else t_end_s
         while m.t_s < t_cap:
@@ -105,6 +106,10 @@ def fly(variant: str, rotor_scale: Sequence[float] = (1.0, 1.0, 1.0, 1.0),
         m.run_until(START_T_S + 0.5)
         while m.tracker is None and m.t_s < 10.0:
             m.run(0.1)
+        if not m.missions:      # e.g. in turbulence: never hovering, every request refused
+            refused = [e[4] for e in m.events if not e[3]]
+            raise RuntimeError(f'{desc}: the mission was not accepted by {m.t_s:.1f} s'
+                               + (f' (last refusal: {refused[-1]})' if refused else ''))
         t0, plan = m.missions[0]
         t1 = t0 + plan.duration_s + 0.02
         run_mission(m, t1 + extra_s if t_end_s is None else t_end_s, desc)

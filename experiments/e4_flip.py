@@ -21,7 +21,8 @@ import numpy as np
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from experiments.common import (Check, ExperimentResult, experiment_main, figure,  # noqa
-                                finish, legend_outside, loop_metrics, os4, run_mission)
+                                finish, legend_outside, loop_metrics, os4, run_mission,
+                                world_kwargs)
 
 T_FLIP_S = 8.0
 HOME = (0.0, 0.0, 5.0)
@@ -61,7 +62,7 @@ def fly(level_first: bool = True, priority: bool = True, z0: float = 5.0,
     cfg = None if tau1_s is None else LoopingConfig(u_max_v=params.u_max_v, tau1_s=tau1_s)
     m = bm.MissionRunner(params, [bm.flip(t_flip_s)], design=design,
                          initial_position_m=(0.0, 0.0, z0), level_first=level_first,
-                         looping_config=cfg, log_rate_hz=500.0)
+                         looping_config=cfg, log_rate_hz=500.0, **world_kwargs())
     if not priority:
         plain = PlainClipMixer(m.runner.mixer)
         m.runner.angle.mixer = plain

@@ -19,11 +19,11 @@ def test_the_command_line_knows_every_script():
     import pathlib
     here = pathlib.Path(importlib.import_module('experiments').__file__).parent
     scripts = sorted(p.stem for p in here.glob('*.py')
-                     if re.match(r'(e\d|fig\d\d|table\d|flip)', p.stem))
+                     if re.match(r'(e\d|fig\d\d|table\d|flip|realism)', p.stem))
     assert sorted(NAMES) == scripts
     assert set(table_modules()) >= {'e1_timetable', 'e2_search_pattern', 'e3_imbalance',
                                     'e4_flip', 'fig09_altitude_leg', 'table2_limits',
-                                    'table3_bryson'}
+                                    'table3_bryson', 'realism'}
 
 
 @pytest.mark.parametrize('name', [n for n in NAMES if n.startswith(('fig', 'flip'))])
