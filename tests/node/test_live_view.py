@@ -145,10 +145,14 @@ def test_live_view_serves_the_flying_vehicle(procs, node_logs, ros_env):
 
     # forwarded odom: the plant's bytes, in order, no gap, from the first message the probe got
     # too (the view's subscription can match the plant before the probe's: what the plant sent
-    # before that, the probe never saw)
+    # before that, the probe never saw). The plant re-sends its held t = 0 state while it waits
+    # for the first motor command: those samples are byte-identical, so the two sequences are
+    # aligned on the first forwarded sample the probe got exactly once
     fwd = [m[1] for m in client.received('/quad/odom')]
-    seen = set(odom_raw)
-    fwd = fwd[next((i for i, m in enumerate(fwd) if m in seen), len(fwd)):]
+    counts = {}
+    for m in odom_raw:
+        counts[m] = counts.get(m, 0) + 1
+    fwd = fwd[next((i for i, m in enumerate(fwd) if counts.get(m) == 1), len(fwd)):]
     assert len(fwd) > 100
     k = odom_raw.index(fwd[0])
     assert fwd == odom_raw[k:k + len(fwd)]
