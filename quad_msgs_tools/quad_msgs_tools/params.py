@@ -8,7 +8,7 @@ with code 2 (quad_msgs_tools.process.run_node). ``ENVELOPE_PARAMS``: the one fli
 """
 from dataclasses import dataclass
 import math
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -31,6 +31,7 @@ class Param:
     max: float | None = None
     read_only: bool = False
     choices: Sequence[str] | None = None
+    check: Callable[[Any], str] | None = None   # a further check: '' or why the value is refused
 
 
 def declare_parameters(node: Node, specs: Sequence[Param]) -> dict[str, Any]:
@@ -93,6 +94,8 @@ def _check(p: Param, value: Any) -> str:
                 return f'{v} is above the maximum {p.max}'
     if p.choices is not None and value not in p.choices:
         return f"'{value}' is not one of {list(p.choices)}"
+    if p.check is not None:
+        return p.check(value)
     return ''
 
 

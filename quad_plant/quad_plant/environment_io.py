@@ -14,15 +14,17 @@ Parameters: :data:`ENVIRONMENT_PARAMS` (plant_sim's card lists them).
 """
 from __future__ import annotations
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from sensor_msgs.msg import FluidPressure
+import yaml
 
 from quad_msgs_tools import qos, topics
 from quad_msgs_tools.convert import height_msg, position_fix_msg, raw_imu_msg
 from quad_msgs_tools.params import ConfigError, Param
 from quad_plant.core.environment import Environment, steps_per_period
 from quad_plant.core.sensors import HEIGHT_CHOICES, POSITION_PROFILES, sensor_suite_config
-from quad_plant.core.wind import TURBULENCE_W20_M_S, WindConfig
+from quad_plant.core.wind import describe_wind, parse_wind_config, TURBULENCE_W20_M_S, WindConfig
 
 ENVIRONMENT_PARAMS = [
     Param('wind.speed_m_s', 0.0, 'Steady wind speed [m/s]', min=0.0, max=30.0, read_only=True),
@@ -40,7 +42,34 @@ ENVIRONMENT_PARAMS = [
           read_only=True),
     Param('sensors.position_stream', True,
           'false: the position sensor stream is lost (a fault to inject)'),
+    Param('wind.update', '', 'A wind change at run time (a scenario\'s wind entry): a JSON or '
+          'YAML mapping of wind keys that modifies the wind in force from the next step; its '
+          'gusts start relative to now', check=lambda v: _wind_update_problem(v)),
 ]
+
+
+def _wind_block(text: str) -> dict:
+    """The mapping of a ``wind.update`` value (ValueError: not a mapping of wind keys)."""
+    try:
+        block = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ValueError(f'not YAML/JSON: {exc}') from None
+    if not isinstance(block, dict):
+        raise ValueError(f'must be a mapping of wind keys, got {text!r}')
+    if 'update_rate_hz' in block:
+        raise ValueError('update_rate_hz cannot change in flight')
+    parse_wind_config(block)        # every key and value checked (the same rule as applied)
+    return block
+
+
+def _wind_update_problem(value) -> str:
+    if not isinstance(value, str) or not value.strip():
+        return ''                   # '' (the default) changes nothing
+    try:
+        _wind_block(value)
+    except ValueError as exc:
+        return str(exc)
+    return ''
 
 
 class PlantEnvironment:
@@ -76,7 +105,7 @@ class PlantEnvironment:
                 raise ConfigError(f"parameter '{exc}") from None
         try:
             self.env = Environment(plant, dt_s, wind=None if wind.is_calm else wind,
-                                   sensors=sensors, gravity_m_s2=gravity_m_s2)
+                                   sensors=sensors, gravity_m_s2=gravity_m_s2, calm_wind=wind)
             if sensors is not None and self.env.imu_div != steps_per_period(
                     float(v['imu_rate_hz']), dt_s, 'imu_rate_hz'):
                 raise ValueError(f'the IMU model runs at {sensors.imu.rate_hz:g} Hz, '
@@ -89,6 +118,7 @@ class PlantEnvironment:
         self.sensors_on = self.env.sensors is not None
         self.last_step = -1             # the last step ticked
         self.imu_sample = None          # the IMU model's last (gyro, accel)
+        self._wind_cb = node.add_post_set_parameters_callback(self._on_set)
         if self.sensors_on:
             c = sensors.imu
             self.imu_var = (c.gyro_noise_std_rad_s ** 2, c.accel_noise_std_m_s2 ** 2)
@@ -96,6 +126,28 @@ class PlantEnvironment:
                                     qos.SENSOR_PUB)
             self.pub_height = node.pub(FluidPressure, topics.SENSOR_HEIGHT, qos.SENSOR_PUB)
             node.published.update(position=0, height=0)
+
+    def close(self) -> None:
+        """Stop taking wind updates (the node is cleaned up or configured anew)."""
+        self.node.remove_post_set_parameters_callback(self._wind_cb)
+
+    def _on_set(self, params) -> None:
+        for p in params:
+            if p.name == 'wind.update' and str(p.value).strip():
+                self.change_wind(_wind_block(str(p.value)))
+
+    def change_wind(self, block: dict) -> None:
+        """A wind change from the next step on (Environment.change_wind, the batch twin's law):
+        called between steps (parameter callbacks run on the stepping thread)."""
+        node = self.node
+        k = node.step_count
+        cfg = self.env.change_wind(block, k * self.dt_s)
+        self.active = True
+        text = f'wind changed at t = {k * self.dt_s:.3f} s: {describe_wind(cfg)}'
+        node.get_logger().info(text)
+        node.diag.report(DiagnosticStatus.OK, text, name='wind', t_s=k * self.dt_s,
+                         speed_m_s=cfg.speed_m_s, direction_deg=cfg.direction_deg,
+                         turbulence=cfg.turbulence, gusts=len(cfg.gusts), seed=cfg.seed)
 
     def tick(self, k: int, x, voltages_v) -> None:
         """Wind and sensors at step k (the state at k, before the step from it); once per step,

@@ -34,7 +34,7 @@ Publishes
                          (<stream>_published; odom/rotor_state include the one of that tick)
 Subscribes
     motor_cmd            sensor_msgs/JointState     effort = voltage [V] for rotor_1..rotor_4
-Parameters (ros2_ws/config/plant.yaml; all read-only after start)
+Parameters (ros2_ws/config/plant.yaml; read-only after start unless said)
     vehicle_file                 the vehicle description (ros2_ws/config/vehicles/*.yaml, by
                                  name or path); published on ``vehicle`` for the other nodes
     initial.position_m [x, y, z], initial.yaw_rad, initial.rotors_at_hover
@@ -49,6 +49,10 @@ Parameters (ros2_ws/config/plant.yaml; all read-only after start)
                                  the sensor models above (read-only; the graph's ``sensors:``)
     sensors.position_stream      false: the position sensor's stream is lost (nothing measured
                                  or published) -- a fault to inject at run time
+    wind.update                  writable: a JSON/YAML mapping of wind keys (a scenario's
+                                 ``wind`` entry) that modifies the wind from the next step
+                                 (Environment.change_wind, the batch twin's law); a bad one is
+                                 refused with the reason, an applied one reported (``wind``)
     real_time_factor             1 = real time; larger runs faster (paced, never faster)
     integration_dt_s             fixed RK4 step (default 0.001)
     imu_rate_hz, odom_rate_hz, clock_period_s
@@ -213,6 +217,8 @@ class PlantSim(ManagedNode):
 
         self.pub_clock = self.pub(Clock, topics.CLOCK, qos.CLOCK)
         # wind and sensors (quad_plant.environment_io; the law: core.environment, the twin's)
+        if getattr(self, 'env', None) is not None:
+            self.env.close()            # configured again: the old models take no updates
         self.env = PlantEnvironment(self, self.plant, self.dt_s, v, self.params.gravity_m_s2)
         sensors = self.env.sensors_on   # the controllers read the estimator's imu and odom
         self.pub_imu = self.pub(Imu, topics.SENSOR_IMU if sensors else topics.IMU,

@@ -71,7 +71,7 @@ from quad_plant.core.plant import Plant
 from quad_plant.core.rotation import euler_zyx_wxyz
 from quad_plant.core.environment import Environment
 from quad_plant.core.sensors import SensorSuite
-from quad_plant.core.wind import WindModel
+from quad_plant.core.wind import WindConfig, WindModel
 
 Hook = Callable[['BatchRunner', float], None]
 
@@ -238,19 +238,35 @@ class BatchRunner:
         self.wind: Optional[WindModel] = env.wind
         self.sensors: Optional[SensorSuite] = env.sensors
         self.estimator = estimator
-        self._realism = env.wind is not None or env.sensors is not None
         self._nav = None
+        self._realism_chunk()
+        if estimator is not None:
+            self._nav = np.full(25, np.nan)
+            self._nav[0:13] = self.state[0:13]
+            self._nav_list = self.state[0:13].tolist()
+            self._nav_fresh = True
+
+    def _realism_chunk(self) -> None:
+        env = self.env
+        self._realism = env.wind is not None or env.sensors is not None
         if not self._realism:
             return
         chunk = 0
         for d in [self._angle_div, self._outer_div, self._log_div] + env.divisors:
             chunk = math.gcd(chunk, d)
         self._real_chunk = chunk
-        if estimator is not None:
-            self._nav = np.full(25, np.nan)
-            self._nav[0:13] = self.state[0:13]
-            self._nav_list = self.state[0:13].tolist()
-            self._nav_fresh = True
+
+    def change_wind(self, block) -> WindConfig:
+        """A wind change from now on (a scenario's ``wind`` entry):
+        quad_plant.core.environment.Environment.change_wind at the current step, as plant_sim
+        does for its ``wind.update`` parameter. Returns the wind now in force."""
+        was = self._realism
+        cfg = self.env.change_wind(block, self.t_s)
+        self.wind = self.env.wind
+        self._realism_chunk()
+        if self._realism and not was:       # the log rows so far get the realism columns
+            self._rows[:] = [r + (None, np.zeros(3), None) for r in self._rows]
+        return cfg
 
     @property
     def nav_state(self) -> np.ndarray:

@@ -25,6 +25,13 @@ mode               ``mode: position | fly_by_wire``: calls ``set_mode_position``
                    ``set_mode_fly_by_wire``
 joystick_profile   ``file: profiles/x.yaml`` (or inline ``rows``, see joystick.profile): the player
                    plays it on ``/joy`` from this entry's time
+wind               the world changes, not a request: any of ``speed_m_s, direction_deg``
+                   (blowing FROM, clockwise from north), ``turbulence`` (none|light|moderate|
+                   severe), ``turbulence_w20_m_s``, ``gust`` (a mapping or a list: ``start_s``
+                   relative to the entry, ``rise_s``, ``hold_s``, ``speed_m_s``,
+                   ``direction_deg``, ``vertical_m_s``), ``seed``; the keys given modify the wind
+                   in force (quad_plant.core.wind.parse_wind_config). The player sets plant_sim's
+                   ``wind.update`` parameter; the batch twin calls ``BatchRunner.change_wind``
 =================  ==============================================================================
 
 Relative file names are resolved against the scenario file's folder. ``start`` is the first sim
@@ -32,18 +39,21 @@ time the player sees (the plant's /clock); every ``t`` is sim time, so accelerat
 timetable.
 """
 from dataclasses import dataclass, field
+import json
 import math
 from pathlib import Path
 from typing import Any
 
 from quad_msgs_tools import topics
+from quad_plant.core.wind import parse_wind_config, WIND_KEYS
 from quad_msgs_tools.operator.joystick import load_profile, parse_profile_yaml, Profile
 from quad_msgs_tools.operator.mission_io import (as_number, Envelope, InputError, Limits,
                                                  load_waypoints, mapping_child, read_text,
                                                  sequence_lines, validate_goal, validate_points,
                                                  Waypoint, yaml_load_with_lines)
 
-REQUESTS = ('goal', 'mission', 'takeoff', 'land', 'flip', 'failsafe', 'mode', 'joystick_profile')
+REQUESTS = ('goal', 'mission', 'takeoff', 'land', 'flip', 'failsafe', 'mode', 'joystick_profile',
+            'wind')
 MODES = {'position': topics.SRV_SET_MODE_POSITION,
          'fly_by_wire': topics.SRV_SET_MODE_FLY_BY_WIRE}
 TRIGGER_SERVICES = {'takeoff': topics.SRV_TAKEOFF, 'land': topics.SRV_LAND,
@@ -56,6 +66,7 @@ _ARGS = {
     'failsafe': {'retry_for_s'},
     'mode': {'mode', 'retry_for_s'},
     'joystick_profile': {'file', 'rows', 'interpolation', 'end', 'duration_s'},
+    'wind': set(WIND_KEYS) - {'update_rate_hz'},    # the filters' rate is fixed in flight
 }
 
 
@@ -80,6 +91,12 @@ class Entry:
     profile: Profile | None = None
     mode: str = ''
     retry_for_s: float = 0.0   # a refused service call is repeated for this long (sim time)
+    wind_json: str = ''        # a wind entry: its keys (quad_plant.core.wind.WIND_KEYS), JSON
+
+    @property
+    def wind_block(self) -> dict:
+        """A wind entry's mapping (the keys it changes; its gusts start at the entry)."""
+        return json.loads(self.wind_json) if self.wind_json else {}
 
     def describe(self) -> str:
         if self.request == 'goal' and self.goal is not None:
@@ -92,6 +109,8 @@ class Entry:
             return f'mode {self.mode} ({self.service})'
         if self.request == 'joystick_profile' and self.profile is not None:
             return f'joystick profile {self.profile.source} ({self.profile.end_s:g} s)'
+        if self.request == 'wind':
+            return f'wind {self.wind_json}'
         return self.request
 
 
@@ -216,6 +235,17 @@ def _entry(item: Any, label: str, t_offset: float, base: Path, envelope: Envelop
                       if k in item}
             profile = parse_profile_yaml(yaml.safe_dump(inline), f'{label} (inline profile)')
         return Entry(**common, profile=profile)
+    if req == 'wind':
+        block = {k: v for k, v in item.items() if k in _ARGS['wind']}
+        if not block:
+            raise InputError(f'{label}: a wind entry needs at least one of '
+                             f'{sorted(_ARGS["wind"])}')
+        try:                        # validated as plant_sim will apply it (on calm air)
+            parse_wind_config(block, time_offset_s=t + t_offset)
+            text = json.dumps(block, sort_keys=True)
+        except (ValueError, TypeError) as exc:
+            raise InputError(f'{label}: {exc}') from None
+        return Entry(**common, wind_json=text)
     return Entry(**common, service=TRIGGER_SERVICES[req])
 
 

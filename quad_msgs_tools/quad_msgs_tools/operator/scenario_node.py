@@ -27,7 +27,8 @@ Subscribes:
 Calls (std_srvs/Trigger, names from topics.SRV_*): takeoff, land, flip, failsafe,
     execute_mission, set_mode_position, set_mode_fly_by_wire; each waits up to
     ``service_timeout_s`` for the service and ``response_timeout_s`` for the answer; the answer's
-    success and message are logged.
+    success and message are logged. A ``wind`` entry calls ``<plant_node>/set_parameters``
+    (rcl_interfaces/SetParameters: plant_sim's ``wind.update``) with the same waits.
 
 Parameters:
     scenario_file (string): the timetable (``--file`` wins); a relative name that does not exist
@@ -45,6 +46,7 @@ Parameters:
     graph_timeout_s (300.0): wall-clock limit of that wait (exit 1 naming the nodes not
         active).
     envelope_{x,y,z}_{min,max}, max_points, min_spacing_m: the validation of goals and missions.
+    plant_node (string, plant_sim): the node a ``wind`` entry sets ``wind.update`` of.
 
 Exit codes: 0 the timetable ran to its end (``end_after_s`` after the last entry) with every
 ``required: true`` entry successful; 1 a required entry failed, the file was refused (message
@@ -57,6 +59,8 @@ from typing import Generator, Sequence
 
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
+from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -89,6 +93,7 @@ PARAMS = ENVELOPE_PARAMS + [
     Param('wait_for_nodes', [''], 'managed nodes that must be active before the timetable'),
     Param('graph_timeout_s', 300.0, 'wait for those nodes to be active [s, wall]', 1.0,
           86400.0),
+    Param('plant_node', 'plant_sim', 'the plant node whose wind.update a wind entry sets'),
 ]
 
 Op = Generator[None, None, tuple[bool, str]]
@@ -118,6 +123,10 @@ class ScenarioNode(Node):
                                  lambda m: self._plans.append((time.monotonic(), m)), qos.LATCHED)
         self._trigger_clients = {name: self.create_client(Trigger, name)
                          for name in sorted(self.scenario.services())}
+        self._wind_client = None
+        if any(e.request == 'wind' for e in self.scenario.entries):
+            self._wind_client = self.create_client(SetParameters,
+                                                   f'{v["plant_node"]}/set_parameters')
         self._joy_pub = None
         if any(e.profile is not None for e in self.scenario.entries):
             self._joy_pub = self.create_publisher(Joy, topics.JOY, qos.COMMAND)
@@ -251,6 +260,8 @@ class ScenarioNode(Node):
             return self._op_mission(entry)
         if entry.request == 'joystick_profile':
             return self._op_profile(entry)
+        if entry.request == 'wind':
+            return self._op_wind(entry)
         return self._op_trigger(entry.service, entry.retry_for_s)
 
     # ---------------------------------------------------------------- operations (generators)
@@ -334,6 +345,27 @@ class ScenarioNode(Node):
             return False, f'{client.service_name} failed: {future.exception()}'
         res = future.result()
         return bool(res.success), str(res.message)
+
+    def _op_wind(self, entry: Entry) -> Op:
+        """Set plant_sim's ``wind.update`` (SetParameters): the plant applies the change from
+        its next step, or refuses it with the reason."""
+        client = self._wind_client
+        ok = yield from self._wait(client.service_is_ready, self._p['service_timeout_s'])
+        if not ok:
+            return False, (f'service {client.service_name} not available within '
+                           f'{self._p["service_timeout_s"]:g} s')
+        future = client.call_async(SetParameters.Request(parameters=[ParameterMsg(
+            name='wind.update', value=ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                                     string_value=entry.wind_json))]))
+        ok = yield from self._wait(future.done, self._p['response_timeout_s'])
+        if not ok:
+            client.remove_pending_request(future)
+            return False, (f'no answer from {client.service_name} within '
+                           f'{self._p["response_timeout_s"]:g} s')
+        if future.exception() is not None:
+            return False, f'{client.service_name} failed: {future.exception()}'
+        res = future.result().results[0]
+        return bool(res.successful), (str(res.reason) or f'{client.service_name}: wind.update')
 
     def _op_profile(self, entry: Entry) -> Op:
         self._profile = entry.profile

@@ -44,6 +44,7 @@ from .looping import LoopingConfig, LoopingController, tau1_analytic, tau1_with_
 from .mission import MissionVariant, PositionWaypointStepper
 from .navigation_controller import NavigationConfig, NavigationController
 from .supervision import expected_streams, StreamMonitor, Supervised
+from quad_plant.core.wind import describe_wind
 
 __all__ = [
     'TimetableEntry',
@@ -76,7 +77,8 @@ class TimetableEntry:
 
     Attributes:
         t_s: time at which the request is sent [s].
-        kind: 'goal', 'mission', 'pos_waypoints' or 'flip'.
+        kind: 'goal', 'mission', 'pos_waypoints', 'flip', 'takeoff', 'land', 'failsafe',
+            'set_position', 'set_fly_by_wire' (requests) or 'wind' (the world changes).
         data: kind-specific arguments.
         retry: keep the request pending while it is refused (e.g. "not hovering") and resend
             it every tick; otherwise a refusal is final (logged).
@@ -152,6 +154,8 @@ def timetable_from_scenario(scenario) -> Tuple[List[TimetableEntry],
             out.append(TimetableEntry(e.t_s, e.request, **r))
         elif e.request == 'joystick_profile':
             profiles.append((e.t_s, e.profile))
+        elif e.request == 'wind':
+            out.append(wind(e.t_s, e.wind_block))
         else:
             raise ValueError(f'{e.label}: request {e.request!r} has no batch twin')
     if not profiles:
@@ -166,6 +170,12 @@ def timetable_from_scenario(scenario) -> Tuple[List[TimetableEntry],
         ax = list(frame.axes) + [0.0] * 4
         return StickInput(x=float(ax[1]), y=float(ax[0]), throttle=float(ax[3]))
     return out, joystick
+
+
+def wind(t_s: float, block) -> TimetableEntry:
+    """A wind change at t_s (``block``: a mapping of quad_plant.core.wind.WIND_KEYS that
+    modifies the wind in force; its gusts start relative to t_s)."""
+    return TimetableEntry(t_s, 'wind', {'block': dict(block)})
 
 
 def pos_waypoints(t_s: float, waypoints_xy, reach_m: float = 0.1,
@@ -470,6 +480,10 @@ class MissionRunner:
         """Send one timetable request; True when done (accepted, or refused and no retry)."""
         kind = entry.kind
         ex = self.executive
+        if kind == 'wind':          # the world, not a request: plant_sim's wind.update
+            cfg = self.runner.change_wind(entry.data['block'])
+            self.events.append((t, 'plant', 'WIND', True, describe_wind(cfg)))
+            return True
         if kind == 'goal':
             ok, _ = ex.goal(entry.data['request'], t)
             if ok:

@@ -26,7 +26,7 @@ import numpy as np
 
 from .rotation import euler_zyx_wxyz
 from .sensors import HeightSample, PositionFix, SensorSuite, SensorSuiteConfig
-from .wind import WindConfig, WindModel
+from .wind import parse_wind_config, WindConfig, WindModel
 
 __all__ = ['Environment', 'steps_per_period']
 
@@ -52,6 +52,8 @@ class Environment:
         wind: WindConfig or WindModel (None: the plant's wind is left alone).
         sensors: SensorSuiteConfig or SensorSuite (None: no measurements).
         gravity_m_s2: g of the vehicle (the mean specific force of the IMU).
+        calm_wind: the (calm) configuration a :meth:`change_wind` starts from while there is no
+            wind model, e.g. the seed of a plant configured in calm air (default WindConfig()).
 
     Attributes:
         wind_div, imu_div, position_div, height_div: plant steps per tick (0: no such tick).
@@ -59,7 +61,8 @@ class Environment:
     """
 
     def __init__(self, plant, dt_s: float, wind: Optional[object] = None,
-                 sensors: Optional[object] = None, gravity_m_s2: float = 9.81) -> None:
+                 sensors: Optional[object] = None, gravity_m_s2: float = 9.81,
+                 calm_wind: Optional[WindConfig] = None) -> None:
         if isinstance(wind, WindConfig):
             wind = WindModel(wind)
         if wind is not None and not isinstance(wind, WindModel):
@@ -86,6 +89,29 @@ class Environment:
             self.imu_div = self.position_div = self.height_div = 0
         self.wind_now_w_m_s = np.zeros(3)
         self._imu_prev: Optional[np.ndarray] = None
+        self.calm_wind = calm_wind if calm_wind is not None else WindConfig()
+
+    def change_wind(self, block, t_s: float) -> WindConfig:
+        """A wind change at time t_s (a scenario's ``wind`` entry): ``block`` (a mapping of
+        :data:`quad_plant.core.wind.WIND_KEYS`) modifies the current wind -- keys not given keep
+        their values, gusts are added and start relative to t_s (``parse_wind_config``). The
+        turbulence state carries over; without a wind model so far, one starts here (seeded by
+        the result's seed). Both harnesses call this, at the step the change takes effect.
+
+        Returns:
+            the wind configuration now in force.
+
+        Raises:
+            ValueError: a bad block (the key named), or an update_rate_hz change.
+        """
+        base = self.wind.config if self.wind is not None else self.calm_wind
+        cfg = parse_wind_config(block, time_offset_s=t_s, base=base)
+        if self.wind is None:
+            self.wind_div = steps_per_period(cfg.update_rate_hz, self.dt_s, 'wind update_rate_hz')
+            self.wind = WindModel(cfg)
+        else:
+            self.wind.reconfigure(cfg)
+        return cfg
 
     @property
     def divisors(self) -> List[int]:

@@ -199,8 +199,18 @@ class WindConfig:
         return self.speed_m_s == 0.0 and self.w20_m_s == 0.0 and not self.gusts
 
 
+def describe_wind(cfg: 'WindConfig') -> str:
+    """One line for logs and /diagnostics: steady wind, turbulence, gusts, seed."""
+    turb = cfg.turbulence + (f' (W20 {cfg.turbulence_w20_m_s:g} m/s)'
+                             if cfg.turbulence_w20_m_s is not None else '')
+    return (f'{cfg.speed_m_s:g} m/s from {cfg.direction_deg:g} deg, turbulence {turb}, '
+            f'{len(cfg.gusts)} gust(s), seed {cfg.seed}')
+
+
 _WIND_KEYS = ('speed_m_s', 'direction_deg', 'turbulence', 'turbulence_w20_m_s', 'gust', 'gusts',
               'seed', 'update_rate_hz', 'min_transport_speed_m_s')
+#: the keys of a ``wind:`` block or scenario entry
+WIND_KEYS = _WIND_KEYS
 _GUST_KEYS = tuple(f.name for f in fields(GustConfig))
 
 

@@ -118,6 +118,14 @@ def test_timetable_order_and_end():
     ('entries:\n  - {t: 0, request: goal, x: 0, y: 0, z: 1, retry_for_s: 1}\n',
      r"unknown key\(s\) \['retry_for_s'\] for request 'goal'"),
     ('entries:\n  - [0, land]\n', r'entry 1 \(line 2\): .* is not a mapping'),
+    ('entries:\n  - {t: 0, request: wind}\n', r'a wind entry needs at least one of'),
+    ('entries:\n  - {t: 0, request: wind, turbulence: strong}\n',
+     r"entry 1 \(line 2\): wind.turbulence: must be one of"),
+    ('entries:\n  - {t: 0, request: wind, speed_m_s: .nan}\n', r'wind.speed_m_s'),
+    ('entries:\n  - {t: 0, request: wind, update_rate_hz: 50}\n',
+     r"unknown key\(s\) \['update_rate_hz'\] for request 'wind'"),
+    ('entries:\n  - {t: 0, request: wind, gust: {start_s: 1, sped: 2}}\n',
+     r"wind.gust: unknown key\(s\) \['sped'\]"),
 ])
 def test_scenario_refusals_name_the_entry(text, match):
     with pytest.raises(InputError, match=match):
@@ -203,3 +211,21 @@ def test_graph_wait_asks_again_when_an_answer_is_lost(monkeypatch):
     assert cli.asked == 2
     ok, _ = wait.poll()
     assert ok and wait.done and wait.states == {'plant_sim': 'active'}
+
+
+def test_a_wind_entry_keeps_its_keys_for_both_harnesses():
+    sc = parse_scenario('entries:\n  - {t: 2.0, request: wind, speed_m_s: 3, direction_deg: 90,'
+                        ' gust: {start_s: 1.0, rise_s: 0.5, speed_m_s: 2.0}}\n'
+                        '  - {t: 4.0, request: wind, turbulence: light, seed: 4}\n',
+                        's.yaml', base_dir='.')
+    first, second = sc.entries
+    assert first.request == 'wind' and first.service == '' and first.t_s == 2.0
+    assert first.wind_block == {'speed_m_s': 3, 'direction_deg': 90,
+                                'gust': {'start_s': 1.0, 'rise_s': 0.5, 'speed_m_s': 2.0}}
+    assert second.wind_block == {'turbulence': 'light', 'seed': 4}
+    assert first.describe().startswith('wind {')
+    # the batch twin's timetable carries the same mapping
+    from quad_navigation.core.batch_mission import timetable_from_scenario
+    tt, _ = timetable_from_scenario(sc)
+    assert [(e.t_s, e.kind, e.data['block']) for e in tt] == \
+        [(2.0, 'wind', first.wind_block), (4.0, 'wind', second.wind_block)]

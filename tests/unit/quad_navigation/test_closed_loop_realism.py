@@ -120,3 +120,25 @@ def test_realism_runs_are_seeded():
     np.testing.assert_array_equal(a.state, b.state)
     np.testing.assert_array_equal(a.nav_state, b.nav_state)
     assert np.abs(a.wind_w_m_s - c.wind_w_m_s).max() > 0.1
+
+
+def test_a_wind_entry_in_flight_pushes_the_twin_downwind():
+    # a scenario's wind entry in the batch twin (MissionRunner -> BatchRunner.change_wind, the
+    # law plant_sim applies for its wind.update): calm hover until 3 s, then 3 m/s from the east
+    # (90 deg): the wind blows to -x, and the paper's PDT1 (no integral) settles downwind by
+    # what the side-wind test predicts (0.3-0.5 m); before the entry nothing moves
+    from quad_navigation.core import batch_mission as bm
+    params, design = os4()
+    m = bm.MissionRunner(params, [bm.wind(3.0, {'speed_m_s': 3.0, 'direction_deg': 90.0})],
+                         design=design, initial_position_m=(0.0, 0.0, 1.0))
+    m.run_until(15.0)
+    log = m.runner.log()
+    before = log.t_s < 3.0
+    assert np.abs(log.position_m[before, 0]).max() < 1e-3
+    np.testing.assert_allclose(log.wind_w_m_s[before], 0.0)
+    after = log.wind_w_m_s[log.t_s >= 3.02]
+    np.testing.assert_allclose(after, np.tile([-3.0, 0.0, 0.0], (len(after), 1)), atol=1e-9)
+    late = log.t_s >= 13.0
+    assert -0.6 < log.position_m[late, 0].mean() < -0.25, log.position_m[late, 0].mean()
+    assert np.abs(log.position_m[late, 1]).max() < 0.05
+    assert [e[2] for e in m.events if e[1] == 'plant'] == ['WIND']

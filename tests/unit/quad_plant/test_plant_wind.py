@@ -178,3 +178,28 @@ def test_numba_matches_numpy_with_time_varying_wind():
     assert max(np.abs(w).max() for w in winds) > 2.0
     with pytest.raises(ValueError, match='wind'):
         fast.set_wind((0.0, np.inf, 0.0))
+
+
+def test_a_wind_change_in_flight_modifies_the_wind_in_force():
+    """Environment.change_wind (a scenario's wind entry; plant_sim and the batch twin alike):
+    from calm air a model starts (the calm configuration's seed); the keys given change, the
+    others keep their values; gusts start relative to the change; the turbulence carries on."""
+    from quad_plant.core.environment import Environment
+    from quad_plant.core.wind import GustConfig, WindConfig
+    p = Plant(VehicleParams())
+    env = Environment(p, 0.001, calm_wind=WindConfig(seed=7))
+    assert env.wind is None and env.wind_div == 0
+    s = np.zeros(25)
+    s[2], s[6] = 5.0, 1.0
+    cfg = env.change_wind({'speed_m_s': 3.0, 'direction_deg': 90.0,
+                           'gust': {'start_s': 1.0, 'rise_s': 0.5, 'speed_m_s': 2.0}}, 10.0)
+    assert env.wind is not None and env.wind_div == 10 and cfg.seed == 7
+    assert cfg.gusts == (GustConfig(start_s=11.0, rise_s=0.5, speed_m_s=2.0),)
+    assert env.wind_tick(10_000, 10.0, s)
+    np.testing.assert_allclose(env.wind_now_w_m_s, [-3.0, 0.0, 0.0], atol=1e-12)
+    cfg2 = env.change_wind({'turbulence': 'light'}, 12.0)
+    assert (cfg2.speed_m_s, cfg2.direction_deg, cfg2.gusts) == (3.0, 90.0, cfg.gusts)
+    assert cfg2.turbulence == 'light' and env.wind.config is cfg2
+    with pytest.raises(ValueError, match='turbulence'):
+        env.change_wind({'turbulence': 'strong'}, 13.0)
+    assert env.wind.config is cfg2                       # a refused change changes nothing
