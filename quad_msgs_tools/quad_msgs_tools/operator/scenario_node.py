@@ -329,43 +329,39 @@ class ScenarioNode(Node):
             yield from self._wait(lambda: (self._now_s() or 0.0) >= t_retry, 3600.0)
             attempt += 1
 
-    def _call_trigger(self, service: str) -> Op:
-        client = self._trigger_clients[service]
+    def _call(self, client, request) -> Generator[None, None, tuple[object, str]]:
+        """Call a service with the player's waits: (response, '') or (None, why not)."""
         ok = yield from self._wait(client.service_is_ready, self._p['service_timeout_s'])
         if not ok:
-            return False, (f'service {client.service_name} not available within '
-                           f'{self._p["service_timeout_s"]:g} s')
-        future = client.call_async(Trigger.Request())
+            return None, (f'service {client.service_name} not available within '
+                          f'{self._p["service_timeout_s"]:g} s')
+        future = client.call_async(request)
         ok = yield from self._wait(future.done, self._p['response_timeout_s'])
         if not ok:
             client.remove_pending_request(future)
-            return False, (f'no answer from {client.service_name} within '
-                           f'{self._p["response_timeout_s"]:g} s')
+            return None, (f'no answer from {client.service_name} within '
+                          f'{self._p["response_timeout_s"]:g} s')
         if future.exception() is not None:
-            return False, f'{client.service_name} failed: {future.exception()}'
-        res = future.result()
+            return None, f'{client.service_name} failed: {future.exception()}'
+        return future.result(), ''
+
+    def _call_trigger(self, service: str) -> Op:
+        res, why = yield from self._call(self._trigger_clients[service], Trigger.Request())
+        if res is None:
+            return False, why
         return bool(res.success), str(res.message)
 
     def _op_wind(self, entry: Entry) -> Op:
         """Set plant_sim's ``wind.update`` (SetParameters): the plant applies the change from
         its next step, or refuses it with the reason."""
         client = self._wind_client
-        ok = yield from self._wait(client.service_is_ready, self._p['service_timeout_s'])
-        if not ok:
-            return False, (f'service {client.service_name} not available within '
-                           f'{self._p["service_timeout_s"]:g} s')
-        future = client.call_async(SetParameters.Request(parameters=[ParameterMsg(
+        res, why = yield from self._call(client, SetParameters.Request(parameters=[ParameterMsg(
             name='wind.update', value=ParameterValue(type=ParameterType.PARAMETER_STRING,
                                                      string_value=entry.wind_json))]))
-        ok = yield from self._wait(future.done, self._p['response_timeout_s'])
-        if not ok:
-            client.remove_pending_request(future)
-            return False, (f'no answer from {client.service_name} within '
-                           f'{self._p["response_timeout_s"]:g} s')
-        if future.exception() is not None:
-            return False, f'{client.service_name} failed: {future.exception()}'
-        res = future.result().results[0]
-        return bool(res.successful), (str(res.reason) or f'{client.service_name}: wind.update')
+        if res is None:
+            return False, why
+        r = res.results[0]
+        return bool(r.successful), (str(r.reason) or f'{client.service_name}: wind.update')
 
     def _op_profile(self, entry: Entry) -> Op:
         self._profile = entry.profile
