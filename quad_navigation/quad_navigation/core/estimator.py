@@ -198,7 +198,8 @@ class NavEstimate:
         covariance: (16, 16) error-state covariance (layout in eskf.py).
         health: Health.
         counters: copy of the counters (predictions, position_accepted, position_rejected,
-            height_accepted, height_rejected, too_old, consecutive_rejections).
+            height_accepted, height_rejected, too_old, held (fixes stamped ahead of the
+            filter, fused when it got there), consecutive_rejections).
     """
 
     t_s: float
@@ -274,8 +275,9 @@ class StateEstimator:
         self._diverged_reason = ''
         self.counters: Dict[str, int] = dict(predictions=0, position_accepted=0,
                                              position_rejected=0, height_accepted=0,
-                                             height_rejected=0, too_old=0,
+                                             height_rejected=0, too_old=0, held=0,
                                              consecutive_rejections=0)
+        self._held: list = []      # fixes stamped ahead of the filter, fused when it gets there
         self.last_position_nis = math.nan
         self.last_height_nis = math.nan
 
@@ -352,6 +354,10 @@ class StateEstimator:
         self._gyro_prev = gyro_rad_s
         self.t_s = t_s
         self.counters['predictions'] += 1
+        if self._held and self._held[0].t_s <= t_s + 0.5 / self.config.imu_rate_hz:
+            held, self._held = self._held, []
+            for fix in held:                # in arrival order; the later ones are held again
+                self.update_position(fix)
 
     @property
     def gyro_last(self) -> list:
@@ -403,6 +409,20 @@ class StateEstimator:
                 return False
             self.initialize(self.t_s if math.isfinite(self.t_s) else fix.t_s, self._accel, fix)
             return True
+        half = 0.5 / self.config.imu_rate_hz
+        if fix.t_s > self.t_s + half:
+            # stamped ahead of the filter: its IMU samples up to that time are still on their way
+            # (a loaded machine delivers the streams out of step). Compared with the state of an
+            # older time it would fail the gate -- a CI run rejected 20 such fixes in a row while
+            # the vehicle climbed, and the health latched DIVERGED; it is fused when the
+            # prediction reaches its stamp (:meth:`predict_raw`), or dropped once its IMU
+            # samples could no longer come (older than the history)
+            if len(self._held) >= self._n_hist:
+                self._held.pop(0)
+                self.counters['too_old'] += 1
+            self._held.append(fix)
+            self.counters['held'] += 1
+            return False
         hist = self._history(fix.t_s)
         if hist is None:
             self.counters['too_old'] += 1

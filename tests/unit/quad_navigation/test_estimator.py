@@ -286,3 +286,33 @@ def test_config_validation():
         EstimatorConfig(backend='cuda')
     with pytest.raises(ValueError, match='position_timeout_s'):
         EstimatorConfig(position_timeout_s=0.0)
+
+
+def test_a_fix_stamped_ahead_of_the_filter_waits_for_its_imu_samples():
+    # a loaded node can get a fix before the IMU samples up to its stamp: fused at once it would
+    # be compared with an older state (a climbing vehicle's fixes failed the gate 20 times in a
+    # row); held until the prediction reaches its stamp it gives the in-order result exactly
+    in_order, early = _ready_estimator()[0], _ready_estimator()[0]
+    acc = np.array([0.0, 0.0, G + 0.5])                   # accelerating up at 0.5 m/s^2
+    for est in (in_order, early):
+        for k in range(1, 501):
+            est.predict_raw(k / 500.0, np.zeros(3), acc)
+            if k % 5 == 0:
+                t = k / 500.0
+                est.update_position(PositionFix(t, t, np.array([0.0, 0.0, 1.0 + 0.25 * t * t]),
+                                                np.eye(3) * 1e-6, 0.0, 1e-6))
+    fix_t = 1.02
+    fix = PositionFix(fix_t, fix_t, np.array([0.0, 0.0, 1.0 + 0.25 * fix_t ** 2]),
+                      np.eye(3) * 1e-6, 0.0, 1e-6)
+    assert not early.update_position(fix)                 # 20 ms ahead: held, not judged
+    assert early.counters['held'] == 1 and early.counters['position_rejected'] == 0
+    for k in range(501, 512):
+        t = k / 500.0
+        for est in (in_order, early):
+            est.predict_raw(t, np.zeros(3), acc)
+        if k == 510:                                       # in order: right after its IMU
+            assert in_order.update_position(fix)
+    np.testing.assert_array_equal(early.xn, in_order.xn)
+    np.testing.assert_array_equal(early.p_cov, in_order.p_cov)
+    assert early.counters['position_accepted'] == in_order.counters['position_accepted']
+    assert early.health is Health.OK and not early._held

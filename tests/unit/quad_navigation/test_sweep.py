@@ -96,7 +96,9 @@ def test_both_engines_give_the_same_table(two_engines, tmp_path):
     local.table.to_csv(tmp_path / 'a.csv')
     dask.table.to_csv(tmp_path / 'b.csv')
     assert (tmp_path / 'a.csv').read_bytes() == (tmp_path / 'b.csv').read_bytes()
-    assert sum(walls) < 60.0, walls      # a generous bound for a loaded 2-core machine
+    # (no bound on the wall times: a core-lane run under SCHED_IDLE beside the graph tests took
+    # 480 s here; the engines' speed is benchmarks/bench_sweep.py's)
+    print(f'local pool {walls[0]:.1f} s, dask cluster {walls[1]:.1f} s (wall)')
 
 
 def test_a_failed_run_is_a_row_of_the_table_not_the_end_of_the_sweep(two_engines):
