@@ -72,11 +72,6 @@ def _wind_update_problem(value) -> str:
     return ''
 
 
-class _Value:
-    def __init__(self, name: str, value) -> None:
-        self.name, self.value = name, value
-
-
 class PlantEnvironment:
     """Wind and sensors of plant_sim, built from its parameter values.
 
@@ -124,8 +119,7 @@ class PlantEnvironment:
         self.last_step = -1             # the last step ticked
         self.imu_sample = None          # the IMU model's last (gyro, accel)
         self._wind_cb = node.add_post_set_parameters_callback(self._on_set)
-        if str(v.get('wind.update') or '').strip():     # given at start: from t = 0
-            self._on_set([_Value('wind.update', v['wind.update'])])
+        self._apply_update(str(v.get('wind.update') or ''))   # given at start: from t = 0
         if self.sensors_on:
             c = sensors.imu
             self.imu_var = (c.gyro_noise_std_rad_s ** 2, c.accel_noise_std_m_s2 ** 2)
@@ -140,13 +134,18 @@ class PlantEnvironment:
 
     def _on_set(self, params) -> None:
         for p in params:
-            if p.name == 'wind.update' and str(p.value).strip():
-                try:
-                    self.change_wind(_wind_block(str(p.value)))
-                except ValueError as exc:   # valid alone, not on top of the wind in force
-                    why = f'wind.update not applied: {exc}'
-                    self.node.get_logger().error(why)
-                    self.node.diag.report(DiagnosticStatus.ERROR, why, name='wind')
+            if p.name == 'wind.update':
+                self._apply_update(str(p.value))
+
+    def _apply_update(self, text: str) -> None:
+        if not text.strip():
+            return                          # '' (the default) changes nothing
+        try:
+            self.change_wind(_wind_block(text))
+        except ValueError as exc:           # valid alone, not on top of the wind in force
+            why = f'wind.update not applied: {exc}'
+            self.node.get_logger().error(why)
+            self.node.diag.report(DiagnosticStatus.ERROR, why, name='wind')
 
     def change_wind(self, block: dict) -> None:
         """A wind change from the next step on (Environment.change_wind, the batch twin's law):

@@ -237,6 +237,7 @@ class StateEstimator:
         self._noise[3:6] = s2 * np.asarray(c.accel_noise_density_m_s2_rt_hz) ** 2
         self._noise[6:9] = s2 * np.asarray(c.gyro_noise_density_rad_s_rt_hz) ** 2
         self._gyro_psd = self._noise[6:9].tolist()
+        self._half_dt = 0.5 / c.imu_rate_hz     # a stamp within this of a sample is that sample
         self._tau2 = float(c.rate_error_time_s) ** 2 * 1.0     # x 1 s: a density
         self._noise[9:12] = c.gyro_bias_walk_rad_s_rt_s ** 2
         self._noise[12:15] = c.accel_bias_walk_m_s2_rt_s ** 2 if c.estimate_accel_bias else 0.0
@@ -354,10 +355,12 @@ class StateEstimator:
         self._gyro_prev = gyro_rad_s
         self.t_s = t_s
         self.counters['predictions'] += 1
-        if self._held and self._held[0].t_s <= t_s + 0.5 / self.config.imu_rate_hz:
-            held, self._held = self._held, []
-            for fix in held:                # in arrival order; the later ones are held again
-                self.update_position(fix)
+        if self._held:
+            due = [f for f in self._held if f.t_s <= t_s + self._half_dt]
+            if due:
+                self._held = [f for f in self._held if f.t_s > t_s + self._half_dt]
+                for fix in due:             # in arrival order
+                    self.update_position(fix)
 
     @property
     def gyro_last(self) -> list:
@@ -409,14 +412,13 @@ class StateEstimator:
                 return False
             self.initialize(self.t_s if math.isfinite(self.t_s) else fix.t_s, self._accel, fix)
             return True
-        half = 0.5 / self.config.imu_rate_hz
-        if fix.t_s > self.t_s + half:
+        if fix.t_s > self.t_s + self._half_dt:
             # stamped ahead of the filter: its IMU samples up to that time are still on their way
             # (a loaded machine delivers the streams out of step). Compared with the state of an
             # older time it would fail the gate -- a CI run rejected 20 such fixes in a row while
             # the vehicle climbed, and the health latched DIVERGED; it is fused when the
-            # prediction reaches its stamp (:meth:`predict_raw`), or dropped once its IMU
-            # samples could no longer come (older than the history)
+            # prediction reaches its stamp (:meth:`predict_raw`); if the IMU stream has stopped,
+            # the oldest held fix is dropped (too_old) once a history's worth is waiting
             if len(self._held) >= self._n_hist:
                 self._held.pop(0)
                 self.counters['too_old'] += 1
